@@ -1,0 +1,1 @@
+"""Pure sensor layer of the handle simulator: no rclpy import."""
