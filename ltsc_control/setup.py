@@ -15,7 +15,6 @@ setup(
         (f"share/{package_name}/launch", glob("launch/*.launch.py")),
         (f"share/{package_name}/urdf", glob("urdf/*.urdf")),
         (f"share/{package_name}/scenarios", glob("scenarios/*.yaml")),
-        (f"share/{package_name}/profiles", glob("profiles/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

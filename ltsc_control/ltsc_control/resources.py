@@ -1,0 +1,45 @@
+"""Where the packages' data files are: the source tree (editable install) or the ROS share folder.
+
+On a colcon / apt install, data files live in ``<prefix>/share/<package>/``; in this
+repository's own environment the packages are installed editable and the files are read
+from the checkout, so an edit takes effect without reinstalling.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+
+class ResourceNotFoundError(FileNotFoundError):
+    """A package or one of its data files cannot be found."""
+
+
+def package_share(package: str) -> Path:
+    """The folder holding ``package``'s data files (config/, launch/, urdf/, scenarios/)."""
+    spec = importlib.util.find_spec(package)
+    if spec is not None and spec.origin is not None:
+        source_root = Path(spec.origin).resolve().parents[1]
+        if (source_root / "package.xml").is_file():
+            return source_root
+    try:
+        from ament_index_python.packages import (  # type: ignore[import-not-found]
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+    except ImportError as exc:  # not in a ROS environment at all
+        raise ResourceNotFoundError(f"cannot locate the share folder of {package!r}") from exc
+    try:
+        return Path(get_package_share_directory(package))
+    except PackageNotFoundError as exc:
+        raise ResourceNotFoundError(
+            f"package {package!r} is not installed (not in AMENT_PREFIX_PATH)"
+        ) from exc
+
+
+def resource_path(package: str, relative: str) -> Path:
+    """Path of ``relative`` inside ``package``'s share folder; raises if it does not exist."""
+    path = package_share(package) / relative
+    if not path.exists():
+        raise ResourceNotFoundError(f"{relative!r} not found in package {package!r} ({path})")
+    return path
