@@ -18,10 +18,12 @@ class ResourceNotFoundError(FileNotFoundError):
 def package_share(package: str) -> Path:
     """The folder holding ``package``'s data files (config/, launch/, urdf/, scenarios/)."""
     spec = importlib.util.find_spec(package)
-    if spec is not None and spec.origin is not None:
-        source_root = Path(spec.origin).resolve().parents[1]
-        if (source_root / "package.xml").is_file():
-            return source_root
+    # A regular package has <root>/<package>/__init__.py; run from the repository root,
+    # the package folder itself may be picked up as a namespace package: accept both.
+    for location in (spec.submodule_search_locations or []) if spec is not None else []:
+        for root in (Path(location).resolve().parent, Path(location).resolve()):
+            if (root / "package.xml").is_file() and root.name == package:
+                return root
     try:
         from ament_index_python.packages import (  # type: ignore[import-not-found]
             PackageNotFoundError,
@@ -31,7 +33,7 @@ def package_share(package: str) -> Path:
         raise ResourceNotFoundError(f"cannot locate the share folder of {package!r}") from exc
     try:
         return Path(get_package_share_directory(package))
-    except PackageNotFoundError as exc:
+    except (PackageNotFoundError, OSError) as exc:  # OSError: AMENT_PREFIX_PATH unset
         raise ResourceNotFoundError(
             f"package {package!r} is not installed (not in AMENT_PREFIX_PATH)"
         ) from exc
