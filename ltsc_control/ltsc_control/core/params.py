@@ -160,3 +160,14 @@ def to_mapping(instance: Any) -> dict[str, Any]:
         value = getattr(instance, info.name)
         out[info.name] = list(value) if isinstance(value, tuple) else value
     return out
+
+
+def validate_fields(instance: Any) -> None:
+    """Check every declared field of a frozen parameter dataclass, normalising in place.
+
+    Call it from ``__post_init__`` so that direct construction is validated exactly like
+    :func:`from_mapping` (bounds, choices, lengths; lists become tuples).
+    """
+    for info in describe(type(instance)):
+        value = validate_value(info, getattr(instance, info.name))
+        object.__setattr__(instance, info.name, value)
