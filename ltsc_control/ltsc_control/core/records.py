@@ -1,0 +1,744 @@
+"""Recorded poses (x_rec, q_rec) of learned task space control, Eq. (1), and library files.
+
+A record pairs an end-effector pose (tip position in m and rotation matrix, both in the
+base frame ``iiwa_link_0``) with the joint configuration (rad) that reached it. Two poses
+are *too close* (Eq. 1) when both hold::
+
+    ||p_a - p_b||_2 < 0.15 m (position_threshold)
+    ||I - R_a^T R_b||_F < 0.73 (rotation_threshold, about 30 deg)
+
+Recording a pose too close to an existing record overwrites that record (pose and
+configuration). The learned law uses the record *closest* to the current pose, by the
+reading of ``shared/method.md``: smallest ``d_pos / 0.15 m + d_rot / 0.73``.
+
+For rotations, ``||I - R||_F = sqrt(2 (3 - trace R))`` and ``trace(R_a^T R_b)`` is the dot
+product of the flattened matrices, so the library keeps positions and flattened rotations
+in numpy arrays and answers :meth:`RecordLibrary.closest` with one matrix product.
+
+Library files are YAML, human readable and versioned (``format: ltsc-pose-library``,
+``version: 1``), written atomically; see :meth:`RecordLibrary.to_dict` for the layout.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from ltsc_control.core.errors import LibraryFileError, NonFiniteInputError, ParameterError
+from ltsc_control.core.params import from_mapping, param, validate_fields
+from ltsc_control.core.robot_model import JOINT_NAMES
+
+FloatArray = npt.NDArray[np.float64]
+
+LIBRARY_FORMAT = "ltsc-pose-library"
+LIBRARY_VERSION = 1
+_ROTATION_TOLERANCE = 1e-6  # max |R^T R - I| and |det R - 1| accepted as a rotation matrix
+_MIN_QUATERNION_NORM = 1e-9  # below this a quaternion has no direction: rejected
+_IDENTITY = np.eye(3)
+_BLOCK_ROWS = 4096  # rows per matrix-vector product in RecordLibrary.dissimilarities
+
+try:  # libyaml is ~10x faster for large libraries; the pure-Python fallback is identical
+    _YamlLoader: Any = yaml.CSafeLoader
+    _YamlDumper: Any = yaml.CSafeDumper
+except AttributeError:  # pragma: no cover - depends on how PyYAML was built
+    _YamlLoader = yaml.SafeLoader
+    _YamlDumper = yaml.SafeDumper
+
+
+@dataclass(frozen=True)
+class RecordThresholds:
+    """Eq. (1) thresholds: two poses are too close when both metrics are below these."""
+
+    position_threshold: float = param(
+        0.15,
+        unit="m",
+        description="too close if the tip positions are nearer than this (Euclidean)",
+        equation="Eq. (1)",
+        minimum=0.0,
+        exclusive_minimum=True,
+    )
+    rotation_threshold: float = param(
+        0.73,
+        unit="1 (Frobenius norm)",
+        description="too close if ||I - R_a^T R_b||_F is below this (0.73 ~ 30 deg)",
+        equation="Eq. (1)",
+        minimum=0.0,
+        maximum=2.0 * math.sqrt(2.0),
+        exclusive_minimum=True,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+# ----------------------------------------------------------------------------- rotations
+
+
+def quaternion_to_rotation(quaternion_xyzw: npt.ArrayLike) -> FloatArray:
+    """Rotation matrix (3, 3) of a quaternion (x, y, z, w); normalised first.
+
+    Raises NonFiniteInputError for NaN/inf and ParameterError for a zero quaternion.
+    """
+    x, y, z, w = _unit_quaternion(quaternion_xyzw, "quaternion")
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ],
+        dtype=np.float64,
+    )
+
+
+def rotation_to_quaternion(rotation: npt.ArrayLike) -> FloatArray:
+    """Unit quaternion (x, y, z, w) with w >= 0 of a rotation matrix (Shepperd's method)."""
+    R = np.asarray(rotation, dtype=np.float64)
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    # Pick the largest of 4w^2, 4x^2, 4y^2, 4z^2 to divide by: no cancellation near 180 deg.
+    candidates = (trace, R[0, 0], R[1, 1], R[2, 2])
+    k = int(np.argmax(candidates))
+    if k == 0:
+        s = 2.0 * math.sqrt(max(1.0 + trace, 0.0))
+        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4]
+    elif k == 1:
+        s = 2.0 * math.sqrt(max(1.0 + R[0, 0] - R[1, 1] - R[2, 2], 0.0))
+        q = [s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
+    elif k == 2:
+        s = 2.0 * math.sqrt(max(1.0 + R[1, 1] - R[0, 0] - R[2, 2], 0.0))
+        q = [(R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(max(1.0 + R[2, 2] - R[0, 0] - R[1, 1], 0.0))
+        q = [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4, (R[1, 0] - R[0, 1]) / s]
+    out = np.array(q, dtype=np.float64)
+    out /= np.linalg.norm(out)
+    return out if out[3] >= 0.0 else -out
+
+
+def _unit_quaternion(value: npt.ArrayLike, where: str) -> FloatArray:
+    quat = _finite_vector(value, 4, where)
+    norm = float(np.linalg.norm(quat))
+    if norm < _MIN_QUATERNION_NORM:
+        raise ParameterError(f"{where}: zero quaternion has no orientation, got {quat.tolist()}")
+    return quat / norm
+
+
+def _finite_vector(value: Any, length: int, where: str) -> FloatArray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where}: expected {length} numbers, got {value!r}") from None
+    if arr.shape != (length,):
+        raise ParameterError(f"{where}: expected {length} numbers, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise NonFiniteInputError(f"{where}: must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _rotation_matrix(value: Any, where: str) -> FloatArray:
+    try:
+        R = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where}: expected a 3x3 rotation matrix, got {value!r}") from None
+    if R.shape != (3, 3):
+        raise ParameterError(f"{where}: expected a 3x3 rotation matrix, got shape {R.shape}")
+    if not np.isfinite(R).all():
+        raise NonFiniteInputError(f"{where}: must be finite")
+    orthogonality = float(np.abs(R.T @ R - _IDENTITY).max())
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)  # rules out mirrors
+    if orthogonality > _ROTATION_TOLERANCE or abs(det - 1.0) > _ROTATION_TOLERANCE:
+        raise ParameterError(f"{where}: not a rotation matrix (|R^T R - I| = {orthogonality:.3g})")
+    return R
+
+
+# ----------------------------------------------------------------------------- Eq. (1)
+
+
+def pose_dissimilarity(
+    p_a: npt.ArrayLike, R_a: npt.ArrayLike, p_b: npt.ArrayLike, R_b: npt.ArrayLike
+) -> tuple[float, float]:
+    """Eq. (1) metrics of two poses: ``(||p_a - p_b||_2 [m], ||I - R_a^T R_b||_F [1])``.
+
+    Positions (3,) in m and rotations (3, 3) in one common frame (the base frame).
+    """
+    pa = np.asarray(p_a, dtype=np.float64)
+    pb = np.asarray(p_b, dtype=np.float64)
+    Ra = np.asarray(R_a, dtype=np.float64)
+    Rb = np.asarray(R_b, dtype=np.float64)
+    d_pos = float(np.linalg.norm(pa - pb))
+    d_rot = float(np.linalg.norm(np.eye(3) - Ra.T @ Rb))  # Frobenius norm of I - R_delta
+    return d_pos, d_rot
+
+
+def too_close(
+    p_a: npt.ArrayLike,
+    R_a: npt.ArrayLike,
+    p_b: npt.ArrayLike,
+    R_b: npt.ArrayLike,
+    thresholds: RecordThresholds | None = None,
+) -> bool:
+    """Eq. (1): both d_pos < position_threshold and d_rot < rotation_threshold."""
+    limits = thresholds if thresholds is not None else RecordThresholds()
+    d_pos, d_rot = pose_dissimilarity(p_a, R_a, p_b, R_b)
+    return d_pos < limits.position_threshold and d_rot < limits.rotation_threshold
+
+
+# ----------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True, eq=False)
+class PoseRecord:
+    """One recorded pair (x_rec, q_rec).
+
+    position: tip position (3,) in m, base frame. rotation: tip rotation (3, 3), base frame.
+    q: joint configuration (nq,) in rad. stamp_ns: time of recording in ns (ROS time).
+    Arrays are validated, copied and made read-only on construction.
+    """
+
+    position: FloatArray
+    rotation: FloatArray
+    q: FloatArray
+    stamp_ns: int = 0
+
+    def __post_init__(self) -> None:
+        position = _finite_vector(self.position, 3, "PoseRecord.position")
+        rotation = _rotation_matrix(self.rotation, "PoseRecord.rotation")
+        try:
+            q = np.array(self.q, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(f"PoseRecord.q: expected numbers, got {self.q!r}") from None
+        if q.ndim != 1 or q.size == 0:
+            raise ParameterError(f"PoseRecord.q: expected a 1-D configuration, got {q.shape}")
+        if not np.isfinite(q).all():
+            raise NonFiniteInputError(f"PoseRecord.q: must be finite, got {q.tolist()}")
+        if isinstance(self.stamp_ns, bool) or not isinstance(self.stamp_ns, (int, np.integer)):
+            raise ParameterError(f"PoseRecord.stamp_ns: expected an integer, got {self.stamp_ns!r}")
+        if self.stamp_ns < 0:
+            raise ParameterError(f"PoseRecord.stamp_ns: must be >= 0, got {self.stamp_ns}")
+        for array in (position, rotation, q):
+            array.setflags(write=False)
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "rotation", rotation)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "stamp_ns", int(self.stamp_ns))
+
+    @classmethod
+    def from_quaternion(
+        cls,
+        position: npt.ArrayLike,
+        quaternion_xyzw: npt.ArrayLike,
+        q: npt.ArrayLike,
+        stamp_ns: int = 0,
+    ) -> PoseRecord:
+        """A record from a quaternion (x, y, z, w), normalised; zero or non-finite is rejected."""
+        rotation = quaternion_to_rotation(quaternion_xyzw)
+        return cls(np.asarray(position, dtype=np.float64), rotation, np.asarray(q), stamp_ns)
+
+    @property
+    def quaternion(self) -> FloatArray:
+        """Tip orientation as a unit quaternion (x, y, z, w), w >= 0."""
+        return rotation_to_quaternion(self.rotation)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PoseRecord):
+            return NotImplemented
+        return (
+            self.stamp_ns == other.stamp_ns
+            and np.array_equal(self.position, other.position)
+            and np.array_equal(self.rotation, other.rotation)
+            and np.array_equal(self.q, other.q)
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # holds arrays: equal by value, not hashable
+
+
+@dataclass(frozen=True)
+class AddResult:
+    """Outcome of :meth:`RecordLibrary.add`.
+
+    index: position of the new record in the library; overwritten: True when it replaced a
+    too-close record (Eq. 1) at that index; count: number of records after the call.
+    """
+
+    index: int
+    overwritten: bool
+    count: int
+
+
+class RecordLibrary:
+    """The recorded pairs (x_rec, q_rec), with Eq. (1) overwrite and the closest-record query.
+
+    Positions, flattened rotations and configurations are kept in numpy arrays, in sync with
+    the tuple of :class:`PoseRecord`, so :meth:`closest` is one vectorised pass. Not
+    thread-safe: give the controller a :meth:`copy` (snapshot) rather than sharing one.
+    """
+
+    def __init__(
+        self,
+        thresholds: RecordThresholds | None = None,
+        joint_names: Sequence[str] = JOINT_NAMES,
+        *,
+        robot_variant: str | None = None,
+    ) -> None:
+        names = tuple(joint_names)
+        if not names or not all(isinstance(n, str) and n for n in names):
+            raise ParameterError(f"joint_names: expected non-empty names, got {joint_names!r}")
+        if len(set(names)) != len(names):
+            raise ParameterError(f"joint_names: duplicate names in {list(names)}")
+        self._thresholds = thresholds if thresholds is not None else RecordThresholds()
+        # closest(): score = d_pos / position_threshold + d_rot / rotation_threshold
+        self._weights = np.array(
+            [1.0 / self._thresholds.position_threshold, 1.0 / self._thresholds.rotation_threshold]
+        )
+        self._joint_names = names
+        self._robot_variant = robot_variant
+        self._records: list[PoseRecord] = []
+        self._allocate(0)
+
+    # -- storage -------------------------------------------------------------------------
+
+    def _allocate(self, capacity: int) -> None:
+        nq = len(self._joint_names)
+        self._positions = np.zeros((capacity, 3))
+        self._rotations = np.zeros((capacity, 9))  # row-major flattened R
+        self._q = np.zeros((capacity, nq))
+        self._squared_norms = np.zeros(capacity)  # |p|^2, for |p - x|^2 = |p|^2 - 2 p.x + |x|^2
+
+    def _ensure_capacity(self, needed: int) -> None:
+        capacity = self._positions.shape[0]
+        if needed <= capacity:
+            return
+        new_capacity = max(needed, 2 * capacity, 16)  # doubling: amortised O(1) add
+        n = len(self._records)
+        old = (self._positions, self._rotations, self._q, self._squared_norms)
+        self._allocate(new_capacity)
+        self._positions[:n] = old[0][:n]
+        self._rotations[:n] = old[1][:n]
+        self._q[:n] = old[2][:n]
+        self._squared_norms[:n] = old[3][:n]
+
+    def _store(self, index: int, record: PoseRecord) -> None:
+        self._positions[index] = record.position
+        self._rotations[index] = record.rotation.reshape(9)
+        self._q[index] = record.q
+        self._squared_norms[index] = float(record.position @ record.position)
+
+    # -- properties ----------------------------------------------------------------------
+
+    @property
+    def thresholds(self) -> RecordThresholds:
+        """Eq. (1) thresholds used by :meth:`add` and :meth:`closest`."""
+        return self._thresholds
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the joints of every record's q, in order."""
+        return self._joint_names
+
+    @property
+    def robot_variant(self) -> str | None:
+        """Robot variant the records were made on (e.g. ``iiwa14_r820``), if known."""
+        return self._robot_variant
+
+    @property
+    def records(self) -> tuple[PoseRecord, ...]:
+        """All records, in index order."""
+        return tuple(self._records)
+
+    @property
+    def positions(self) -> FloatArray:
+        """Tip positions of the records (n, 3), m, base frame (read-only copy)."""
+        out = self._positions[: len(self._records)].copy()
+        out.setflags(write=False)
+        return out
+
+    @property
+    def configurations(self) -> FloatArray:
+        """Joint configurations of the records (n, nq), rad (read-only copy)."""
+        out = self._q[: len(self._records)].copy()
+        out.setflags(write=False)
+        return out
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    def __getitem__(self, index: int) -> PoseRecord:
+        return self._records[index]
+
+    def __repr__(self) -> str:
+        return (
+            f"RecordLibrary({len(self)} records, joints={len(self._joint_names)}, "
+            f"variant={self._robot_variant!r})"
+        )
+
+    # -- queries -------------------------------------------------------------------------
+
+    def dissimilarities(
+        self, position: npt.ArrayLike, rotation: npt.ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """Eq. (1) metrics of a pose to every record: (d_pos (n,) m, d_rot (n,) Frobenius)."""
+        metrics = self._metrics(position, rotation)
+        return metrics[0], metrics[1]
+
+    def _metrics(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> FloatArray:
+        """Rows d_pos (m) and d_rot (Frobenius) of a pose to every record, shape (2, n)."""
+        p = np.asarray(position, dtype=np.float64).reshape(3)
+        r = np.asarray(rotation, dtype=np.float64).reshape(9)
+        n = len(self._records)
+        out = np.empty((2, n))
+        # Blocks keep OpenBLAS's gemv single-threaded: threaded, it was 10x slower on a busy CPU.
+        for start in range(0, n, _BLOCK_ROWS):
+            stop = min(start + _BLOCK_ROWS, n)
+            np.matmul(self._positions[start:stop], p, out=out[0, start:stop])
+            np.matmul(self._rotations[start:stop], r, out=out[1, start:stop])
+        # |p_i - p|^2 = |p_i|^2 - 2 p_i.p + |p|^2 ;
+        # ||I - R_i^T R||_F^2 = 2 (3 - trace(R_i^T R)) with trace(R_i^T R) = flat(R_i) . flat(R)
+        out *= -2.0
+        out[0] += self._squared_norms[:n]
+        out[0] += float(p @ p)
+        out[1] += 6.0
+        np.maximum(out, 0.0, out=out)  # rounding can make a tiny square negative
+        return np.sqrt(out, out=out)
+
+    def closest(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> int | None:
+        """Index of the record closest to a tip pose (base frame), or None if empty.
+
+        Closest = smallest d_pos / position_threshold + d_rot / rotation_threshold
+        (the reading of Eq. 3-5 in ``shared/method.md``); ties go to the lowest index.
+        """
+        if not self._records:
+            return None
+        return int((self._weights @ self._metrics(position, rotation)).argmin())
+
+    def closest_record(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> PoseRecord | None:
+        """The record at :meth:`closest`, or None if the library is empty."""
+        index = self.closest(position, rotation)
+        return None if index is None else self._records[index]
+
+    # -- changes -------------------------------------------------------------------------
+
+    def add(self, record: PoseRecord) -> AddResult:
+        """Add a record, or overwrite the closest too-close one (Eq. 1): pose and q replaced.
+
+        Only one record is replaced even if the new pose is too close to several (the paper
+        overwrites "the previous pose"); the replaced one is the closest by :meth:`closest`.
+        """
+        if not isinstance(record, PoseRecord):
+            raise ParameterError(f"record: expected a PoseRecord, got {type(record).__name__}")
+        if record.q.shape != (len(self._joint_names),):
+            raise ParameterError(
+                f"record.q: expected {len(self._joint_names)} joint values "
+                f"({', '.join(self._joint_names)}), got {record.q.shape[0]}"
+            )
+        n = len(self._records)
+        if n:
+            metrics = self._metrics(record.position, record.rotation)
+            close = (metrics[0] < self._thresholds.position_threshold) & (
+                metrics[1] < self._thresholds.rotation_threshold
+            )
+            if np.any(close):
+                score = self._weights @ metrics
+                index = int(np.argmin(np.where(close, score, np.inf)))
+                self._records[index] = record
+                self._store(index, record)
+                return AddResult(index=index, overwritten=True, count=n)
+        self._ensure_capacity(n + 1)
+        self._records.append(record)
+        self._store(n, record)
+        return AddResult(index=n, overwritten=False, count=n + 1)
+
+    def clear(self) -> None:
+        """Remove every record."""
+        self._records = []
+        self._allocate(0)
+
+    def copy(self) -> RecordLibrary:
+        """An independent copy (records are immutable and shared)."""
+        other = RecordLibrary(
+            self._thresholds, self._joint_names, robot_variant=self._robot_variant
+        )
+        other.replace_with(self)
+        return other
+
+    def replace_with(self, other: RecordLibrary) -> None:
+        """Take all records of ``other`` (all or nothing); joint names must match.
+
+        Thresholds stay those of this library; the robot variant is taken from ``other``
+        when it names one. Use with :meth:`load` to reload a library in place.
+        """
+        if other.joint_names != self._joint_names:
+            raise LibraryFileError(
+                f"joint names differ: this library has {list(self._joint_names)}, "
+                f"the other {list(other.joint_names)}"
+            )
+        if (
+            self._robot_variant is not None
+            and other.robot_variant is not None
+            and other.robot_variant != self._robot_variant
+        ):
+            raise LibraryFileError(
+                f"robot variant differs: this library is for {self._robot_variant!r}, "
+                f"the other for {other.robot_variant!r}"
+            )
+        n = len(other)
+        # Build the new arrays first, then swap in: nothing changes if anything fails.
+        records = list(other._records)
+        arrays = (
+            other._positions[:n].copy(),
+            other._rotations[:n].copy(),
+            other._q[:n].copy(),
+            other._squared_norms[:n].copy(),
+        )
+        self._records = records
+        self._positions, self._rotations, self._q, self._squared_norms = arrays
+        if other.robot_variant is not None:
+            self._robot_variant = other.robot_variant
+
+    # -- files ---------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The library as plain data (the file layout, version 1).
+
+        ``format``, ``version``, ``joint_names``, ``robot_variant`` (or null), ``thresholds``
+        (m, Frobenius), ``record_count`` and ``records``: each with ``position`` [m, base
+        frame], ``quaternion_xyzw``, ``q`` [rad, in joint_names order] and ``stamp_ns``.
+        """
+        return {
+            "format": LIBRARY_FORMAT,
+            "version": LIBRARY_VERSION,
+            "joint_names": list(self._joint_names),
+            "robot_variant": self._robot_variant,
+            "thresholds": {
+                "position_threshold": self._thresholds.position_threshold,
+                "rotation_threshold": self._thresholds.rotation_threshold,
+            },
+            "record_count": len(self._records),
+            "records": [
+                {
+                    "position": [float(v) for v in r.position],
+                    "quaternion_xyzw": [float(v) for v in r.quaternion],
+                    "q": [float(v) for v in r.q],
+                    "stamp_ns": r.stamp_ns,
+                }
+                for r in self._records
+            ],
+        }
+
+    @classmethod
+    def from_dict(
+        cls,
+        data: Any,
+        *,
+        joint_names: Sequence[str] = JOINT_NAMES,
+        robot_variant: str | None = None,
+        thresholds: RecordThresholds | None = None,
+        source: str = "library",
+    ) -> RecordLibrary:
+        """Validate plain data (see :meth:`to_dict`) into a new library.
+
+        joint_names: the joints the caller's robot has; the data must name the same.
+        robot_variant: if given, the data must be for this variant (or name none).
+        thresholds: Eq. (1) thresholds of the new library; default: those in the data.
+        Raises LibraryFileError naming ``source`` and the offending field.
+        """
+        expected_names = tuple(joint_names)
+
+        def fail(message: str) -> LibraryFileError:
+            return LibraryFileError(f"{source}: {message}")
+
+        if not isinstance(data, Mapping):
+            raise fail(f"not a {LIBRARY_FORMAT} file (top level is {type(data).__name__})")
+        file_format = data.get("format")
+        if file_format != LIBRARY_FORMAT:
+            raise fail(f"not a {LIBRARY_FORMAT} file (format: {file_format!r})")
+        version = data.get("version")
+        if isinstance(version, bool) or not isinstance(version, int):
+            raise fail(f"version: expected an integer, got {version!r}")
+        if version > LIBRARY_VERSION:
+            raise fail(
+                f"version {version} was written by a newer ltsc; this one reads up to "
+                f"version {LIBRARY_VERSION}"
+            )
+        if version < 1:
+            raise fail(f"version: must be >= 1, got {version}")
+        names = data.get("joint_names")
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise fail(f"joint_names: expected a list of names, got {names!r}")
+        if len(names) != len(expected_names):
+            raise fail(
+                f"joint_names: file has {len(names)} joints, this robot has "
+                f"{len(expected_names)} ({', '.join(expected_names)})"
+            )
+        if tuple(names) != expected_names:
+            raise fail(f"joint_names: file has {names}, this robot has {list(expected_names)}")
+        file_variant = data.get("robot_variant")
+        if file_variant is not None and not isinstance(file_variant, str):
+            raise fail(f"robot_variant: expected a name or null, got {file_variant!r}")
+        if robot_variant is not None and file_variant is not None and file_variant != robot_variant:
+            raise fail(
+                f"robot_variant: file is for {file_variant!r}, this robot is {robot_variant!r}"
+            )
+        if thresholds is None:
+            thresholds = _thresholds_from(data.get("thresholds"), fail)
+        records = data.get("records")
+        if not isinstance(records, list):
+            raise fail(f"records: expected a list, got {type(records).__name__}")
+        count = data.get("record_count")
+        if count is not None and (isinstance(count, bool) or count != len(records)):
+            raise fail(f"record_count is {count!r} but {len(records)} records follow (truncated?)")
+        nq = len(expected_names)
+        parsed = [_record_from(item, nq, f"records[{i}]", fail) for i, item in enumerate(records)]
+        # Stored as saved, not re-added: merging records saved with other thresholds would
+        # silently drop data.
+        return cls.from_records(
+            parsed,
+            thresholds=thresholds,
+            joint_names=expected_names,
+            robot_variant=file_variant or robot_variant,
+        )
+
+    @classmethod
+    def from_records(
+        cls,
+        records: Sequence[PoseRecord],
+        *,
+        thresholds: RecordThresholds | None = None,
+        joint_names: Sequence[str] = JOINT_NAMES,
+        robot_variant: str | None = None,
+    ) -> RecordLibrary:
+        """A library holding ``records`` as given, in order: no Eq. (1) overwrite (as loading)."""
+        library = cls(thresholds, joint_names, robot_variant=robot_variant)
+        nq = len(library.joint_names)
+        for i, record in enumerate(records):
+            if not isinstance(record, PoseRecord) or record.q.shape != (nq,):
+                raise ParameterError(f"records[{i}]: expected a PoseRecord with {nq} joint values")
+        library._ensure_capacity(len(records))
+        for i, record in enumerate(records):
+            library._records.append(record)
+            library._store(i, record)
+        return library
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the library to ``path`` atomically (temp file in the same folder, fsync, rename).
+
+        On any failure the previous file (if any) is untouched and no temp file is left;
+        raises LibraryFileError.
+        """
+        target = Path(path)
+        text = (
+            "# ltsc pose library: tip poses in the base frame (position m, quaternion x y z w),\n"
+            "# joint configurations q in rad in joint_names order, stamp_ns in ns.\n"
+        ) + yaml.dump(self.to_dict(), Dumper=_YamlDumper, sort_keys=False, default_flow_style=None)
+        _atomic_write(target, text)
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        joint_names: Sequence[str] = JOINT_NAMES,
+        robot_variant: str | None = None,
+        thresholds: RecordThresholds | None = None,
+    ) -> RecordLibrary:
+        """Read a library file into a *new* library (see :meth:`from_dict` for the checks).
+
+        Raises LibraryFileError for missing, unreadable, corrupt, truncated, foreign or
+        future-version files. To reload in place: ``lib.replace_with(RecordLibrary.load(p))``.
+        """
+        source = str(path)
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise LibraryFileError(f"{source}: cannot read pose library: {exc}") from exc
+        try:
+            data = yaml.load(text, Loader=_YamlLoader)  # a safe loader (CSafeLoader/SafeLoader)
+        except yaml.YAMLError as exc:
+            raise LibraryFileError(
+                f"{source}: not valid YAML (corrupt or truncated file): {exc}"
+            ) from exc
+        return cls.from_dict(
+            data,
+            joint_names=joint_names,
+            robot_variant=robot_variant,
+            thresholds=thresholds,
+            source=source,
+        )
+
+
+def _thresholds_from(value: Any, fail: Any) -> RecordThresholds:
+    if value is None:
+        return RecordThresholds()
+    if not isinstance(value, Mapping):
+        raise fail(f"thresholds: expected a mapping, got {value!r}")
+    try:
+        return from_mapping(RecordThresholds, value, prefix="thresholds.")
+    except ParameterError as exc:
+        raise fail(str(exc)) from exc
+
+
+def _record_from(item: Any, nq: int, where: str, fail: Any) -> PoseRecord:
+    if not isinstance(item, Mapping):
+        raise fail(f"{where}: expected a mapping, got {item!r}")
+    missing = [k for k in ("position", "quaternion_xyzw", "q", "stamp_ns") if k not in item]
+    if missing:
+        raise fail(f"{where}: missing {', '.join(missing)} (truncated file?)")
+    unknown = sorted(set(item) - {"position", "quaternion_xyzw", "q", "stamp_ns"})
+    if unknown:
+        raise fail(f"{where}: unknown field {unknown[0]!r}")
+    for key, length in (("position", 3), ("quaternion_xyzw", 4), ("q", nq)):
+        value = item[key]
+        if not isinstance(value, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
+            raise fail(f"{where}.{key}: expected a list of {length} numbers, got {value!r}")
+        if len(value) != length:
+            raise fail(f"{where}.{key}: expected {length} numbers, got {len(value)}")
+    try:
+        unit = _unit_quaternion(item["quaternion_xyzw"], f"{where}.quaternion_xyzw")
+        return PoseRecord.from_quaternion(item["position"], unit, item["q"], item["stamp_ns"])
+    except (ParameterError, NonFiniteInputError) as exc:
+        raise fail(str(exc).replace("PoseRecord.", f"{where}.")) from exc
+
+
+def _atomic_write(target: Path, text: str) -> None:
+    directory = target.parent if str(target.parent) else Path(".")
+    tmp_name: str | None = None
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())  # data on disk before the rename makes it visible
+        os.replace(tmp_name, target)
+        tmp_name = None
+        _fsync_directory(directory)
+    except OSError as exc:
+        raise LibraryFileError(f"{target}: cannot write pose library: {exc}") from exc
+    finally:
+        if tmp_name is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp_name)
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Make the rename durable; not possible on every platform/file system."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -1,0 +1,428 @@
+"""Recorded poses: Eq. (1) thresholds, overwrite, closest query, library files."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from ltsc_control.core import records as records_module
+from ltsc_control.core.errors import LibraryFileError, NonFiniteInputError, ParameterError
+from ltsc_control.core.params import from_mapping
+from ltsc_control.core.records import (
+    LIBRARY_FORMAT,
+    PoseRecord,
+    RecordLibrary,
+    RecordThresholds,
+    pose_dissimilarity,
+    quaternion_to_rotation,
+    rotation_to_quaternion,
+    too_close,
+)
+from ltsc_control.core.robot_model import JOINT_NAMES
+
+R0 = np.eye(3)
+P0 = np.array([0.5, 0.0, 0.3])
+
+
+def shift(dx: float, dy: float, dz: float) -> np.ndarray:
+    return P0 + np.array([dx, dy, dz], dtype=float)
+
+
+def rot(axis: str, degrees: float) -> np.ndarray:
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    if axis == "x":
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if axis == "y":
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def random_rotations(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    quats = rng.normal(size=(n, 4))
+    return [quaternion_to_rotation(q) for q in quats]
+
+
+def record(p=P0, R=R0, q_value: float = 0.0, stamp: int = 0) -> PoseRecord:
+    return PoseRecord(np.asarray(p, dtype=float), R, np.full(7, q_value), stamp)
+
+
+# ------------------------------------------------------------------ Eq. (1) metrics
+
+
+def test_thresholds_are_the_paper_values_with_units() -> None:
+    t = RecordThresholds()
+    assert t.position_threshold == 0.15
+    assert t.rotation_threshold == 0.73
+    with pytest.raises(ParameterError, match="rotation_threshold"):
+        from_mapping(RecordThresholds, {"rotation_threshold": 0.0})
+    with pytest.raises(ParameterError, match="position_threshold"):
+        RecordThresholds(position_threshold=float("nan"))
+
+
+@pytest.mark.parametrize("degrees", [0.0, 10.0, 29.0, 30.0, 90.0, 179.0])
+def test_frobenius_metric_is_2_sqrt2_sin_half_angle(degrees: float) -> None:
+    _, d_rot = pose_dissimilarity(P0, R0, P0, rot("z", degrees) @ rot("x", 0.0))
+    assert d_rot == pytest.approx(2 * math.sqrt(2) * math.sin(math.radians(degrees) / 2), abs=1e-12)
+
+
+def test_dissimilarity_uses_the_relative_rotation() -> None:
+    Ra = rot("x", 50.0) @ rot("z", 20.0)
+    Rb = Ra @ rot("y", 25.0)
+    d_pos, d_rot = pose_dissimilarity([0, 0, 0], Ra, [0.3, 0.4, 0], Rb)
+    assert d_pos == pytest.approx(0.5)
+    assert d_rot == pytest.approx(2 * math.sqrt(2) * math.sin(math.radians(25.0) / 2))
+
+
+def test_too_close_needs_both_metrics_below_threshold() -> None:
+    assert too_close(P0, R0, shift(0.10, 0, 0), R0)
+    assert not too_close(P0, R0, shift(0.20, 0, 0), R0)
+    assert not too_close(P0, R0, P0, rot("y", 40.0))
+    assert too_close(P0, R0, shift(0.0, 0.14, 0), rot("x", 29.0))
+    assert not too_close(P0, R0, shift(0.0, 0.16, 0), rot("x", 10.0))
+
+
+# ------------------------------------------------------------------ add / overwrite
+
+
+def test_record_10cm_apart_overwrites_pose_and_configuration() -> None:
+    lib = RecordLibrary()
+    first = lib.add(record(q_value=0.1, stamp=1))
+    assert (first.index, first.overwritten, first.count) == (0, False, 1)
+    new = record(shift(0.10, 0, 0), q_value=0.7, stamp=2)
+    result = lib.add(new)
+    assert (result.index, result.overwritten, result.count) == (0, True, 1)
+    assert lib.records[0] == new
+    np.testing.assert_array_equal(lib.records[0].q, np.full(7, 0.7))
+    np.testing.assert_array_equal(lib.positions[0], shift(0.10, 0, 0))
+
+
+@pytest.mark.parametrize(
+    ("offset", "R"),
+    [([0.20, 0.0, 0.0], R0), ([0.0, 0.0, 0.0], rot("y", 40.0)), ([0.0, 0.15, 0.0], R0)],
+    ids=["20cm", "40deg", "exactly-15cm"],
+)
+def test_records_far_enough_apart_are_added(offset: list[float], R: np.ndarray) -> None:
+    lib = RecordLibrary()
+    lib.add(record())
+    result = lib.add(record(P0 + np.asarray(offset), R, q_value=1.0))
+    assert (result.index, result.overwritten, result.count) == (1, False, 2)
+
+
+@pytest.mark.parametrize(("degrees", "overwrites"), [(29.0, True), (31.0, False)])
+def test_the_30_degree_rotation_threshold_on_both_sides(degrees: float, overwrites: bool) -> None:
+    # 0.73 = 2 sqrt(2) sin(theta / 2) at theta = 29.9 deg
+    for axis in ("x", "y", "z"):
+        lib = RecordLibrary()
+        lib.add(record(R=rot("x", 15.0)))
+        result = lib.add(record(R=rot("x", 15.0) @ rot(axis, degrees), q_value=1.0))
+        assert result.overwritten is overwrites
+        assert len(lib) == (1 if overwrites else 2)
+
+
+def test_overwrite_replaces_the_closest_of_several_too_close_records() -> None:
+    lib = RecordLibrary()
+    lib.add(record(P0, q_value=0.0))
+    lib.add(record(shift(0.16, 0, 0), q_value=1.0))  # 16 cm: a second record
+    result = lib.add(record(shift(0.10, 0, 0), q_value=2.0))  # 10 cm from #0, 6 cm from #1
+    assert (result.index, result.overwritten, result.count) == (1, True, 2)
+    assert lib.records[1].q[0] == 2.0
+    assert lib.records[0].q[0] == 0.0
+
+
+def test_add_rejects_wrong_joint_count() -> None:
+    lib = RecordLibrary()
+    with pytest.raises(ParameterError, match="7 joint values"):
+        lib.add(PoseRecord(P0, R0, np.zeros(6)))
+
+
+def test_pose_record_validation() -> None:
+    with pytest.raises(NonFiniteInputError):
+        PoseRecord(np.array([np.nan, 0, 0]), R0, np.zeros(7))
+    with pytest.raises(NonFiniteInputError):
+        PoseRecord(P0, R0, np.array([0, 0, 0, np.inf, 0, 0, 0]))
+    with pytest.raises(ParameterError, match="rotation"):
+        PoseRecord(P0, np.diag([1.0, 1.0, -1.0]), np.zeros(7))  # a mirror
+    with pytest.raises(ParameterError, match="rotation"):
+        PoseRecord(P0, 1.01 * R0, np.zeros(7))
+    with pytest.raises(ParameterError, match="stamp_ns"):
+        PoseRecord(P0, R0, np.zeros(7), -1)
+    r = record()
+    with pytest.raises(ValueError, match="read-only"):
+        r.q[0] = 1.0
+
+
+def test_quaternion_conversions_round_trip_and_validate() -> None:
+    rng = np.random.default_rng(4)
+    for R in [*random_rotations(rng, 200), rot("x", 180.0), rot("y", 180.0), rot("z", 180.0)]:
+        quat = rotation_to_quaternion(R)
+        assert quat[3] >= 0.0
+        assert np.linalg.norm(quat) == pytest.approx(1.0)
+        np.testing.assert_allclose(quaternion_to_rotation(quat), R, atol=1e-12)
+    np.testing.assert_allclose(quaternion_to_rotation([0, 0, 0, 2.0]), np.eye(3))
+    with pytest.raises(ParameterError, match="zero quaternion"):
+        quaternion_to_rotation([0, 0, 0, 0])
+    with pytest.raises(NonFiniteInputError):
+        quaternion_to_rotation([0, 0, np.nan, 1])
+
+
+def test_clear_and_copy_are_independent() -> None:
+    lib = RecordLibrary()
+    lib.add(record())
+    snapshot = lib.copy()
+    lib.add(record(shift(1.0, 0, 0)))
+    assert len(snapshot) == 1 and len(lib) == 2
+    lib.clear()
+    assert len(lib) == 0 and lib.closest(P0, R0) is None
+    assert len(snapshot) == 1 and snapshot.closest(P0, R0) == 0
+
+
+# ------------------------------------------------------------------ closest
+
+
+def brute_force_closest(lib: RecordLibrary, p: np.ndarray, R: np.ndarray) -> int:
+    t = lib.thresholds
+    scores = []
+    for r in lib.records:
+        d_pos, d_rot = pose_dissimilarity(r.position, r.rotation, p, R)
+        scores.append(d_pos / t.position_threshold + d_rot / t.rotation_threshold)
+    return int(np.argmin(scores))
+
+
+@pytest.mark.parametrize("count", [1, 2, 17, 300, 2000])
+def test_closest_matches_a_brute_force_loop(count: int) -> None:
+    rng = np.random.default_rng(count)
+    positions = rng.uniform(-0.8, 0.8, size=(count, 3))
+    rotations = random_rotations(rng, count)
+    lib = RecordLibrary.from_records(
+        [PoseRecord(positions[i], rotations[i], np.zeros(7), i) for i in range(count)]
+    )
+    for p, R in zip(rng.uniform(-0.8, 0.8, size=(20, 3)), random_rotations(rng, 20), strict=True):
+        assert lib.closest(p, R) == brute_force_closest(lib, p, R)
+    d_pos, d_rot = lib.dissimilarities(p, R)
+    expected = [pose_dissimilarity(r.position, r.rotation, p, R) for r in lib.records]
+    np.testing.assert_allclose(d_pos, [e[0] for e in expected], atol=1e-9)
+    np.testing.assert_allclose(d_rot, [e[1] for e in expected], atol=1e-7)
+
+
+def test_closest_weighs_position_and_rotation_by_their_thresholds() -> None:
+    lib = RecordLibrary.from_records(
+        [record(shift(0.12, 0, 0)), record(P0, rot("z", 20.0))]  # scores 0.8 and 0.475
+    )
+    assert lib.closest(P0, R0) == 1
+    assert lib.closest_record(P0, R0) == lib.records[1]
+    assert RecordLibrary().closest(P0, R0) is None
+
+
+def test_closest_is_fast_enough_for_the_control_loop() -> None:
+    # 10 000 records (the brief's 100 000 is measured in bench/): well under a 1 ms cycle share.
+    rng = np.random.default_rng(1)
+    n = 10_000
+    rotations = random_rotations(rng, n)
+    lib = RecordLibrary.from_records(
+        [
+            PoseRecord(p, R, np.zeros(7))
+            for p, R in zip(rng.uniform(-1, 1, (n, 3)), rotations, strict=True)
+        ]
+    )
+    p, R = rng.uniform(-1, 1, 3), rotations[0]
+    best = math.inf
+    for _ in range(50):
+        start = time.perf_counter()
+        lib.closest(p, R)
+        best = min(best, time.perf_counter() - start)
+    assert best < 2e-3
+
+
+# ------------------------------------------------------------------ files
+
+
+def sample_library() -> RecordLibrary:
+    rng = np.random.default_rng(7)
+    lib = RecordLibrary(robot_variant="iiwa14_r820")
+    for i, R in enumerate(random_rotations(rng, 5)):
+        lib.add(PoseRecord(rng.uniform(-1, 1, 3), R, rng.uniform(-2, 2, 7), 1_000_000 * i + 3))
+    return lib
+
+
+def assert_same_records(a: RecordLibrary, b: RecordLibrary) -> None:
+    assert len(a) == len(b)
+    for ra, rb in zip(a.records, b.records, strict=True):
+        np.testing.assert_array_equal(ra.position, rb.position)
+        np.testing.assert_array_equal(ra.q, rb.q)
+        np.testing.assert_allclose(ra.rotation, rb.rotation, atol=1e-14)
+        assert ra.stamp_ns == rb.stamp_ns
+
+
+def test_file_round_trip(tmp_path: Path) -> None:
+    lib = sample_library()
+    path = tmp_path / "poses.yaml"
+    lib.save(path)
+    text = path.read_text()
+    assert text.startswith("# ltsc pose library")
+    data = yaml.safe_load(text)
+    assert data["format"] == LIBRARY_FORMAT and data["version"] == 1
+    assert data["joint_names"] == list(JOINT_NAMES)
+    assert data["robot_variant"] == "iiwa14_r820"
+    assert data["record_count"] == 5
+    assert set(data["records"][0]) == {"position", "quaternion_xyzw", "q", "stamp_ns"}
+    loaded = RecordLibrary.load(path, robot_variant="iiwa14_r820")
+    assert_same_records(lib, loaded)
+    assert loaded.robot_variant == "iiwa14_r820"
+    assert loaded.thresholds == lib.thresholds
+    assert [p.name for p in tmp_path.iterdir()] == ["poses.yaml"]  # no temp file left
+
+
+def test_empty_library_round_trip(tmp_path: Path) -> None:
+    path = tmp_path / "empty.yaml"
+    RecordLibrary().save(path)
+    loaded = RecordLibrary.load(path)
+    assert len(loaded) == 0 and loaded.robot_variant is None
+
+
+def valid_document() -> dict:
+    return sample_library().to_dict()
+
+
+def corrupt_cases() -> dict[str, str]:
+    good = yaml.safe_dump(valid_document(), sort_keys=False)
+    lines = good.splitlines(keepends=True)
+    first_record = next(i for i, line in enumerate(lines) if line.startswith("- position"))
+
+    def doc(**changes: object) -> str:
+        data = valid_document()
+        data.update(changes)
+        return yaml.safe_dump(data, sort_keys=False)
+
+    bad_record = valid_document()
+    bad_record["records"][2]["quaternion_xyzw"] = [0.0, 0.0, 0.0, 0.0]
+    nan_q = valid_document()
+    nan_q["records"][1]["q"][3] = float("nan")
+    short_q = valid_document()
+    short_q["records"][0]["q"] = short_q["records"][0]["q"][:6]
+    return {
+        "not yaml": "format: [ltsc-pose-library\n  version: {{1",
+        "binary garbage": "\x00\x01\x02 not a library \x7f",
+        "empty file": "",
+        "a list": "- 1\n- 2\n",
+        "truncated mid-value": good[: len(good) // 2].rsplit(",", 1)[0] + ",",
+        "truncated at a record boundary": "".join(lines[: first_record + 4]),
+        "truncated inside a record": "".join(lines[: first_record + 2]),
+        "other format": doc(format="some-other-format"),
+        "future version": doc(version=2),
+        "version zero": doc(version=0),
+        "version missing": doc(version=None),
+        "other joint names": doc(joint_names=[f"joint_{i}" for i in range(7)]),
+        "other joint count": doc(joint_names=list(JOINT_NAMES[:6])),
+        "other robot variant": doc(robot_variant="iiwa7_r800"),
+        "zero quaternion": yaml.safe_dump(bad_record, sort_keys=False),
+        "non-finite q": yaml.safe_dump(nan_q, sort_keys=False),
+        "short q": yaml.safe_dump(short_q, sort_keys=False),
+        "bad thresholds": doc(thresholds={"position_threshold": -1.0}),
+    }
+
+
+@pytest.mark.parametrize("case", sorted(corrupt_cases()))
+def test_bad_files_raise_and_leave_the_library_untouched(tmp_path: Path, case: str) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(corrupt_cases()[case], encoding="utf-8")
+    lib = sample_library()
+    before = lib.to_dict()
+    with pytest.raises(LibraryFileError) as info:
+        lib.replace_with(RecordLibrary.load(path, robot_variant="iiwa14_r820"))
+    assert str(path) in str(info.value)
+    assert lib.to_dict() == before
+
+
+def test_error_messages_name_the_problem(tmp_path: Path) -> None:
+    cases = corrupt_cases()
+    expected = {
+        "future version": "newer ltsc",
+        "other format": "not a ltsc-pose-library file",
+        "other joint count": "6 joints",
+        "truncated at a record boundary": "truncated",
+        "zero quaternion": "records[2].quaternion_xyzw",
+        "other robot variant": "iiwa7_r800",
+    }
+    for case, fragment in expected.items():
+        path = tmp_path / f"{case}.yaml"
+        path.write_text(cases[case], encoding="utf-8")
+        with pytest.raises(LibraryFileError, match=re.escape(fragment)):
+            RecordLibrary.load(path, robot_variant="iiwa14_r820")
+
+
+def test_missing_file_raises(tmp_path: Path) -> None:
+    with pytest.raises(LibraryFileError, match="cannot read"):
+        RecordLibrary.load(tmp_path / "nope.yaml")
+
+
+def test_quaternions_in_files_are_normalised(tmp_path: Path) -> None:
+    data = valid_document()
+    data["records"][0]["quaternion_xyzw"] = [0.0, 0.0, 0.0, 5.0]
+    path = tmp_path / "scaled.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    np.testing.assert_allclose(RecordLibrary.load(path).records[0].rotation, np.eye(3))
+
+
+def test_replace_with_is_all_or_nothing() -> None:
+    lib = sample_library()
+    other = RecordLibrary(joint_names=[f"j{i}" for i in range(7)])
+    before = lib.to_dict()
+    with pytest.raises(LibraryFileError, match="joint names"):
+        lib.replace_with(other)
+    assert lib.to_dict() == before
+    fresh = RecordLibrary.from_records([record()], robot_variant="iiwa14_r820")
+    lib.replace_with(fresh)
+    assert len(lib) == 1 and lib.closest(P0, R0) == 0
+    fresh.add(record(shift(1, 0, 0)))
+    assert len(lib) == 1  # arrays were copied
+
+
+def test_atomic_save_keeps_the_old_file_when_writing_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "poses.yaml"
+    sample_library().save(path)
+    old_text = path.read_text()
+
+    def failing_replace(src: str, dst: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(records_module.os, "replace", failing_replace)
+    bigger = sample_library()
+    bigger.add(record(shift(3, 3, 3)))
+    with pytest.raises(LibraryFileError, match="No space left"):
+        bigger.save(path)
+    assert path.read_text() == old_text
+    assert [p.name for p in tmp_path.iterdir()] == ["poses.yaml"]
+
+
+def test_atomic_save_cleans_up_after_a_failed_fsync(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def failing_fsync(fd: int) -> None:
+        raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(records_module.os, "fsync", failing_fsync)
+    with pytest.raises(LibraryFileError, match="Input/output error"):
+        sample_library().save(tmp_path / "poses.yaml")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_save_into_a_missing_folder_raises(tmp_path: Path) -> None:
+    with pytest.raises(LibraryFileError, match="cannot write"):
+        sample_library().save(tmp_path / "no" / "such" / "poses.yaml")
+
+
+def test_saved_file_is_durable_and_replaces_atomically(tmp_path: Path) -> None:
+    path = tmp_path / "poses.yaml"
+    path.write_text("old contents")
+    inode_before = os.stat(path).st_ino
+    sample_library().save(path)
+    assert os.stat(path).st_ino != inode_before  # a new file renamed over the old one
+    assert RecordLibrary.load(path).records[0].stamp_ns == 3
