@@ -32,6 +32,7 @@ from ltsc_control.core.params import param, validate_fields
 FloatArray = npt.NDArray[np.float64]
 
 VELOCITY_LIMIT_MODES = ("uniform", "per_joint")
+_NEGLIGIBLE_STEP = 1e-15  # rad per cycle: a joint moving less than this never limits α
 
 
 @dataclass(frozen=True)
@@ -211,7 +212,7 @@ def null_space_limit_scale(
         return 1.0
     room = np.where(step > 0.0, limits.upper - q, q - limits.lower)
     magnitude = np.abs(step)
-    moving = magnitude > 0.0
+    moving = magnitude > _NEGLIGIBLE_STEP
     if not moving.any():
         return 1.0
     alpha = float(np.min(room[moving] / magnitude[moving]))
