@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerStatus.msg"
   "msg/RecordedPose.msg"
   "msg/RecordedPoseArray.msg"
+  "srv/AddRecord.srv"
   "srv/LoadScenario.srv"
   "srv/PosesFile.srv"
   "srv/PressButton.srv"
