@@ -395,6 +395,26 @@ def test_joint_limits_hold_under_a_long_push(kin: RobotKinematics) -> None:
     assert flagged > 1000
 
 
+def test_singularities_are_passed_damped(kin: RobotKinematics) -> None:
+    """At the stretched-arm singularity J⁺ stays bounded (≤ 1/(2λ)); nothing blows up."""
+    controller = make(kin, q=np.zeros(7), workspace_box_enabled=False)
+    result = controller.step([0.0, 0.0, 20.0, 0.0, 0.0, 0.0])  # up: not reachable at all
+    np.testing.assert_allclose(result.qdot, 0.0, atol=1e-12)
+    near = np.zeros(7)
+    near[3] = 1e-5  # rad: elbow almost straight
+    for wrench in ([0.0, 0.0, -20.0, 0.0, 0.0, 0.0], [0.0, 0.0, 20.0, 0.0, 0.0, 0.0]):
+        controller = make(kin, q=near, workspace_box_enabled=False)
+        result = controller.step(wrench)
+        bound = np.linalg.norm(result.twist) / (2 * 0.001)
+        assert np.linalg.norm(result.qdot) <= bound
+        assert np.all(np.abs(result.qdot) <= controller.joint_limits.velocity * (1 + 1e-12))
+    # Pushing down from straight bends the arm and leaves the singularity.
+    for _ in range(2000):
+        controller.step([0.0, 0.0, -20.0, 0.0, 0.0, 0.0])
+    J = controller.state.jacobian
+    assert np.linalg.svd(J, compute_uv=False)[-1] > 1e-3
+
+
 # ----------------------------------------------------------------------------- robustness
 
 

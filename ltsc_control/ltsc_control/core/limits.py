@@ -254,7 +254,10 @@ def _limit_box(
     limited = False
     p = position.tolist()  # three scalars: plain floats are cheaper than numpy here
     v = velocity.tolist()
+    low, high = params.workspace_box_min, params.workspace_box_max
     for axis in range(3):
+        if low[axis] <= p[axis] + cycle_time * v[axis] <= high[axis]:
+            continue  # lands inside: nothing to remove on this axis
         upper = _allowed_speed(params.workspace_box_max[axis] - p[axis], cycle_time)
         lower = -_allowed_speed(p[axis] - params.workspace_box_min[axis], cycle_time)
         if v[axis] > upper:
