@@ -1,0 +1,128 @@
+"""Baseline of the loop-timing benchmark: an rclpy process that only publishes JointState.
+
+Two ways, as the controller could do it:
+
+- ``--mode thread``: a dedicated thread sleeping to absolute deadlines (perf_counter_ns,
+  period 1 ms, no catch-up bursts: a late cycle moves the next deadline to now + period
+  only if more than one period was lost); the main thread only waits for the stop signal.
+  This mirrors the controller node's loop without the work.
+- ``--mode timer``: an rclpy timer at 1 ms on a SingleThreadedExecutor (for reference).
+
+Each cycle stamps ``header.stamp`` with the node clock and publishes a 7-joint JointState
+on ``joint_states`` (relative name: namespace with ``--ros-args -r __ns:=/x``). The loop's
+own periods are written as JSON to ``--stats-out`` on SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from types import FrameType
+from typing import Any
+
+import numpy as np
+
+JOINT_NAMES = [f"iiwa_joint_{i}" for i in range(1, 8)]
+
+
+def _set_fifo(priority: int) -> str:
+    if priority <= 0:
+        return "SCHED_OTHER"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:
+        return f"SCHED_OTHER (SCHED_FIFO refused: {exc})"
+    return f"SCHED_FIFO {priority}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+
+    args_in = sys.argv if argv is None else argv
+    non_ros = rclpy.utilities.remove_ros_args(args_in)[1:]
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--mode", choices=("thread", "timer"), default="thread")
+    parser.add_argument("--rate", type=float, default=1000.0, help="Hz")
+    parser.add_argument("--qos-depth", type=int, default=10)
+    parser.add_argument("--fifo-priority", type=int, default=0, help="0: SCHED_OTHER")
+    parser.add_argument("--switch-interval", type=float, default=0.0, help="sys.setswitchinterval")
+    parser.add_argument("--stats-out", help="JSON file for the loop's own periods")
+    args = parser.parse_args(non_ros)
+
+    if args.switch_interval > 0:
+        sys.setswitchinterval(args.switch_interval)
+    rclpy.init(args=args_in)
+    node = rclpy.create_node("baseline_publisher")
+    publisher = node.create_publisher(JointState, "joint_states", QoSProfile(depth=args.qos_depth))
+    message = JointState()
+    message.name = JOINT_NAMES
+    message.position = [0.0] * 7
+    message.velocity = [0.0] * 7
+    clock = node.get_clock()
+    period_ns = round(1e9 / args.rate)
+    cycle_starts: list[int] = []
+    stop = threading.Event()
+    scheduling = "SCHED_OTHER"
+
+    def cycle() -> None:
+        cycle_starts.append(time.perf_counter_ns())
+        message.header.stamp = clock.now().to_msg()
+        publisher.publish(message)
+
+    def loop() -> None:
+        nonlocal scheduling
+        scheduling = _set_fifo(args.fifo_priority)
+        deadline = time.perf_counter_ns()
+        while not stop.is_set():
+            cycle()
+            deadline += period_ns
+            now = time.perf_counter_ns()
+            if now - deadline > period_ns:  # lost more than a period: do not burst
+                deadline = now
+            remaining = deadline - now
+            if remaining > 0:
+                time.sleep(remaining * 1e-9)
+
+    def on_signal(_signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        if args.mode == "thread":
+            worker = threading.Thread(target=loop, name="publish_loop", daemon=True)
+            worker.start()
+            while not stop.wait(0.2):  # nothing to spin: the process only publishes
+                pass
+            worker.join(timeout=2.0)
+        else:
+            node.create_timer(1.0 / args.rate, cycle)
+            executor: Any = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if args.stats_out:
+            starts = np.asarray(cycle_starts, dtype=np.int64)
+            periods_ms = (np.diff(starts) / 1e6).tolist() if starts.size > 1 else []
+            with open(args.stats_out, "w", encoding="utf-8") as out:
+                json.dump(
+                    {"mode": args.mode, "scheduling": scheduling, "periods_ms": periods_ms}, out
+                )
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,286 @@
+"""Helpers of the graph benchmarks (loop timing, latency): processes, DDS, /proc CPU.
+
+The benchmark process picks a fresh ``ROS_DOMAIN_ID`` (and keeps discovery on this host)
+before rclpy is imported, so other people's tests on the machine do not join the graph.
+Waiting is always on a condition (matched publishers, first message), never a fixed sleep.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import benchlib
+import numpy as np
+import numpy.typing as npt
+
+VENV_BIN = Path(sys.executable).parent
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def choose_domain_id(requested: int | None = None) -> int:
+    """A ROS domain for this run: ``requested``, or a random one in 120…220 (valid for
+    Fast DDS: ≤ 232), set in this process's environment so children inherit it."""
+    domain = requested if requested is not None else random.SystemRandom().randint(120, 220)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return domain
+
+
+def child_environment(extra: Mapping[str, str] | None = None) -> dict[str, str]:
+    """This process's environment prepared like the ros-wheels bootstrapper would do (so
+    a child interpreter starts once), plus ``extra``."""
+    from ltsc_control.cli.environment import ros_wheels_environment
+
+    env = ros_wheels_environment()
+    env["PYTHONUNBUFFERED"] = "1"
+    if extra:
+        env.update(extra)
+    return env
+
+
+# ----------------------------------------------------------------------------- processes
+
+
+@dataclass
+class Child:
+    """A started process (own process group) and where its output goes."""
+
+    name: str
+    process: subprocess.Popen[bytes]
+    log_path: Path
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def log_tail(self, lines: int = 30) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace")
+        except OSError:
+            return ""
+        return "\n".join(text.splitlines()[-lines:])
+
+
+def start(name: str, argv: Sequence[str], log_dir: Path, env: Mapping[str, str]) -> Child:
+    log_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log_dir / f"{name}.log"
+    log = log_path.open("wb")
+    process = subprocess.Popen(
+        list(argv), env=dict(env), stdout=log, stderr=subprocess.STDOUT, process_group=0
+    )
+    log.close()
+    return Child(name, process, log_path)
+
+
+def stop(child: Child, timeout: float = 15.0) -> int | None:
+    """SIGINT to the child's group, then SIGTERM, then SIGKILL; returns its exit code."""
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+        if not child.alive():
+            break
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(child.pid, sig)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            child.process.wait(timeout=wait)
+    return child.process.poll()
+
+
+def children_pids(pid: int) -> list[int]:
+    """Direct children of ``pid`` (from /proc/<pid>/task/*/children)."""
+    found: list[int] = []
+    task_dir = Path(f"/proc/{pid}/task")
+    with contextlib.suppress(OSError):
+        for task in task_dir.iterdir():
+            with contextlib.suppress(OSError):
+                found += [int(x) for x in (task / "children").read_text().split()]
+    return sorted(set(found))
+
+
+def cmdline(pid: int) -> list[str]:
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return []
+    return [part.decode(errors="replace") for part in raw.split(b"\0") if part]
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """utime + stime of a process (all its threads), s; None if it is gone."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(")") + 2 :].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # fields 14, 15 of stat(5)
+
+
+class CpuMeter:
+    """CPU use (% of one core) of named processes between :meth:`begin` and :meth:`end`."""
+
+    def __init__(self, pids: Mapping[str, int]) -> None:
+        self.pids = dict(pids)
+        self._start: dict[str, float | None] = {}
+        self._t0 = 0.0
+
+    def begin(self) -> None:
+        self._t0 = time.monotonic()
+        self._start = {name: cpu_seconds(pid) for name, pid in self.pids.items()}
+
+    def end(self) -> dict[str, float]:
+        elapsed = time.monotonic() - self._t0
+        out: dict[str, float] = {}
+        for name, pid in self.pids.items():
+            first, last = self._start.get(name), cpu_seconds(pid)
+            if first is None or last is None or elapsed <= 0:
+                out[name] = float("nan")
+            else:
+                out[name] = 100.0 * (last - first) / elapsed
+        return out
+
+
+def wait_for(condition: Callable[[], bool], timeout: float, what: str, poll: float = 0.01) -> None:
+    """Poll ``condition`` until it holds; raise TimeoutError naming ``what``."""
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            raise TimeoutError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(poll)
+
+
+# ----------------------------------------------------------------------------- recording
+
+
+def header_stamp_ns(cdr: bytes) -> int:
+    """``header.stamp`` of a serialised message that starts with a std_msgs/Header (ns)."""
+    sec, nanosec = struct.unpack_from("<iI", cdr, 4)  # after the 4-byte encapsulation
+    return sec * 1_000_000_000 + nanosec
+
+
+class StampRecorder:
+    """Raw subscription to a Header-first topic. For every message it keeps, in
+    preallocated arrays (all ns, CLOCK_REALTIME = the ROS system clock):
+    ``stamp`` (header.stamp, set by the publisher) and, ``with_info`` (needs the
+    SingleThreadedExecutor: the EventsExecutor of these wheels fails on message-info
+    callbacks), ``source`` (DDS write time at the publisher) and ``received`` (DDS
+    reception in this process, before the executor); without it ``received`` is the
+    time the callback ran and ``source`` is 0."""
+
+    def __init__(
+        self, node: Any, msg_type: Any, topic: str, capacity: int, *, with_info: bool
+    ) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.with_info = with_info
+        self.stamp = np.zeros(capacity, dtype=np.int64)
+        self.source = np.zeros(capacity, dtype=np.int64)
+        self.received = np.zeros(capacity, dtype=np.int64)
+        self.count = 0
+        self.dropped = 0
+        self.enabled = False
+        self.first = threading.Event()
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)  # matches both
+        callback = self._on_with_info if with_info else self._on
+        self.subscription = node.create_subscription(msg_type, topic, callback, qos, raw=True)
+
+    def _on_with_info(self, data: bytes, info: Mapping[str, int]) -> None:
+        self._store(data, info["source_timestamp"], info["received_timestamp"])
+
+    def _on(self, data: bytes) -> None:
+        self._store(data, 0, time.time_ns())
+
+    def _store(self, data: bytes, source: int, received: int) -> None:
+        self.first.set()
+        if not self.enabled:
+            return
+        i = self.count
+        if i >= self.stamp.size:
+            self.dropped += 1
+            return
+        self.stamp[i] = header_stamp_ns(data)
+        self.source[i] = source
+        self.received[i] = received
+        self.count = i + 1
+
+    def reset(self) -> None:
+        self.count = 0
+        self.dropped = 0
+
+    def arrays(self) -> dict[str, npt.NDArray[np.int64]]:
+        n = self.count
+        return {
+            "stamp": self.stamp[:n].copy(),
+            "source": self.source[:n].copy(),
+            "received": self.received[:n].copy(),
+        }
+
+
+def period_figures(times_ns: npt.NDArray[np.int64], overrun_ms: float = 1.5) -> dict[str, Any]:
+    """Rate and period statistics (ms) of a sequence of event times (ns)."""
+    if times_ns.size < 3:
+        return {"n": int(times_ns.size)}
+    periods_ms = np.diff(times_ns) / 1e6
+    span_s = (times_ns[-1] - times_ns[0]) / 1e9
+    p50, p99, p999 = np.percentile(periods_ms, [50.0, 99.0, 99.9])
+    return {
+        "n_periods": int(periods_ms.size),
+        "span_s": float(span_s),
+        "rate_hz": float(periods_ms.size / span_s) if span_s > 0 else float("nan"),
+        "period_p50_ms": float(p50),
+        "period_p99_ms": float(p99),
+        "period_p999_ms": float(p999),
+        "period_max_ms": float(periods_ms.max()),
+        "period_min_ms": float(periods_ms.min()),
+        "overruns_gt_1_5ms": int(np.count_nonzero(periods_ms > overrun_ms)),
+        "periods_gt_3ms": int(np.count_nonzero(periods_ms > 3.0)),
+        "histogram_ms": benchlib.histogram(
+            periods_ms, [0.0, 0.5, 0.9, 1.1, 1.2, 1.5, 2.0, 3.0, 5.0]
+        ),
+    }
+
+
+class RosSession:
+    """rclpy context + node + an executor spinning in a background thread."""
+
+    def __init__(self, name: str, *, events_executor: bool = True) -> None:
+        import rclpy
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        if events_executor:
+            from rclpy.experimental import EventsExecutor
+
+            self.executor: Any = EventsExecutor(context=self.context)
+        else:
+            from rclpy.executors import SingleThreadedExecutor
+
+            self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name="bench_spin", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        with contextlib.suppress(ExternalShutdownException):
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.1)
+
+    def close(self) -> None:
+        self._rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=5.0)

@@ -1,0 +1,375 @@
+"""Loop timing: the running controller node inside the full graph, against a baseline.
+
+Phases, one after the other in the same run (fresh ROS domain, discovery on this host):
+
+1. baseline, first half: ``baseline_publisher.py --mode thread`` (an rclpy process doing
+   nothing but one JointState publish per millisecond from a dedicated thread sleeping to
+   absolute deadlines: the controller's threading approach without its work);
+2. the full graph, ``ltsc launch`` (ftsensor_sim, controller, state, gui_bridge; GUI on a
+   free port), ``--duration`` seconds once the controller publishes;
+3. baseline, second half (so the baseline brackets the graph run in time);
+4. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
+
+Measured in this process for every phase, from ``joint_states`` (EventsExecutor, raw
+messages): the period between consecutive ``header.stamp`` values (set by the publishing
+loop: this is what the README quotes for p99.9, max and the histogram) and between the
+callback arrival times (adds DDS + this process's scheduling). For the controller, also
+its own figures from ``status`` (ltsc_msgs/ControllerStatus: loop_rate_hz, period_p50/p99/
+max_ms over its statistics window, overruns since start, cycles) and the CPU of every node
+from /proc/<pid>/stat.
+
+Targets (issue 6): rate within 0.1 % of 1 kHz; period p99 ≤ 1.2 × the baseline's p99; no
+period over 3 ms.
+
+Usage: ``bench/loop_timing.py [--quick] [--duration S]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import benchgraph
+import benchlib
+import numpy as np
+from benchgraph import Child, CpuMeter, RosSession, StampRecorder
+from benchlib import Report, Target, print_table, print_targets
+
+NAMESPACE = "ltsc_bench"
+GRAPH_NODES = ("ftsensor_sim", "controller", "state", "gui_bridge")
+START_TIMEOUT = 90.0  # s: first start of four interpreters on a busy 2-core machine
+
+
+def _params_file(directory: Path) -> Path:
+    """Extra parameters for the graph: the GUI on a free port (other runs may hold 8080)."""
+    path = directory / "bench_params.yaml"
+    path.write_text("/**/gui_bridge:\n  ros__parameters:\n    gui_port: 0\n")
+    return path
+
+
+class StatusLog:
+    """Every ControllerStatus received while enabled (a few fields, with arrival time)."""
+
+    def __init__(self, node: Any, topic: str) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from ltsc_msgs.msg import ControllerStatus
+
+        self.rows: list[dict[str, float]] = []
+        self.enabled = False
+        self.received_any = False
+        qos = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.subscription = node.create_subscription(ControllerStatus, topic, self._on, qos)
+
+    def _on(self, msg: Any) -> None:
+        self.received_any = True
+        if not self.enabled:
+            return
+        self.rows.append(
+            {
+                "t": time.time(),
+                "stamp": msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                "cycles": float(msg.cycles),
+                "loop_rate_hz": msg.loop_rate_hz,
+                "period_p50_ms": msg.period_p50_ms,
+                "period_p99_ms": msg.period_p99_ms,
+                "period_max_ms": msg.period_max_ms,
+                "overruns": float(msg.overruns),
+                "mode": float(msg.mode),
+                "input_stale": float(msg.input_stale),
+            }
+        )
+
+    def summary(self) -> dict[str, Any]:
+        if len(self.rows) < 2:
+            return {"n": len(self.rows)}
+        first, last = self.rows[0], self.rows[-1]
+        span = last["stamp"] - first["stamp"]
+        cycles = last["cycles"] - first["cycles"]
+        return {
+            "n": len(self.rows),
+            "span_s": span,
+            "cycles": cycles,
+            "rate_from_cycles_hz": cycles / span if span > 0 else float("nan"),
+            "loop_rate_hz_last": last["loop_rate_hz"],
+            "loop_rate_hz_min": min(r["loop_rate_hz"] for r in self.rows),
+            "period_p50_ms_median": float(np.median([r["period_p50_ms"] for r in self.rows])),
+            "period_p99_ms_median": float(np.median([r["period_p99_ms"] for r in self.rows])),
+            "period_p99_ms_max": max(r["period_p99_ms"] for r in self.rows),
+            "period_max_ms_max": max(r["period_max_ms"] for r in self.rows),
+            "overruns_during_run": last["overruns"] - first["overruns"],
+            "overruns_since_start": last["overruns"],
+            "input_stale_fraction": float(np.mean([r["input_stale"] for r in self.rows])),
+        }
+
+
+def measure(
+    recorder: StampRecorder, seconds: float, cpu: CpuMeter, children: list[Child]
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """Record ``seconds`` of joint_states (the recorder must already receive)."""
+    recorder.reset()
+    recorder.enabled = True
+    cpu.begin()
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for child in children:
+            if not child.alive():
+                raise RuntimeError(
+                    f"{child.name} exited with {child.process.returncode}:\n{child.log_tail()}"
+                )
+        time.sleep(min(0.25, max(0.0, end - time.monotonic())))
+    recorder.enabled = False
+    load = cpu.end()
+    arrays = recorder.arrays()
+    figures = {
+        "header_stamp": benchgraph.period_figures(arrays["stamp"]),
+        "arrival": benchgraph.period_figures(arrays["received"]),
+        "messages": int(arrays["stamp"].size),
+        "dropped_by_recorder": recorder.dropped,
+    }
+    return figures, load
+
+
+def run_baseline(
+    session: RosSession, mode: str, seconds: float, log_dir: Path, tag: str
+) -> dict[str, Any]:
+    from sensor_msgs.msg import JointState
+
+    stats_path = log_dir / f"baseline_{tag}.json"
+    namespace = f"/{NAMESPACE}_{tag}"
+    recorder = StampRecorder(
+        session.node,
+        JointState,
+        f"{namespace}/joint_states",
+        int(seconds * 1100) + 1000,
+        with_info=False,
+    )
+    child = benchgraph.start(
+        f"baseline_{tag}",
+        [
+            sys.executable,
+            str(benchlib.BENCH_DIR / "baseline_publisher.py"),
+            "--mode",
+            mode,
+            "--stats-out",
+            str(stats_path),
+            "--ros-args",
+            "-r",
+            f"__ns:={namespace}",
+        ],
+        log_dir,
+        benchgraph.child_environment(),
+    )
+    try:
+        if not recorder.first.wait(START_TIMEOUT):
+            raise RuntimeError(f"baseline {tag}: no joint_states:\n{child.log_tail()}")
+        figures, load = measure(recorder, seconds, CpuMeter({"baseline": child.pid}), [child])
+    finally:
+        benchgraph.stop(child)
+        session.node.destroy_subscription(recorder.subscription)
+    own: dict[str, Any] = {}
+    if stats_path.exists():
+        data = json.loads(stats_path.read_text())
+        own_periods = np.asarray(data["periods_ms"])
+        own = {"scheduling": data["scheduling"]}
+        if own_periods.size:
+            own.update(
+                period_p50_ms=float(np.median(own_periods)),
+                period_p99_ms=float(np.percentile(own_periods, 99)),
+                period_max_ms=float(own_periods.max()),
+            )
+    figures["cpu_percent"] = load["baseline"]
+    figures["own_loop"] = own
+    return figures
+
+
+def graph_pids(launcher: Child) -> dict[str, int]:
+    """Node name → pid of the children of ``ltsc launch`` (their cmdline names the node)."""
+    executables = {
+        "ftsensor_sim_node": "ftsensor_sim",
+        "controller_node": "controller",
+        "state_node": "state",
+        "gui_bridge_node": "gui_bridge",
+    }
+    pids: dict[str, int] = {}
+    for pid in benchgraph.children_pids(launcher.pid):
+        args = benchgraph.cmdline(pid)
+        for executable, name in executables.items():
+            if executable in args or any(a.endswith("/" + executable) for a in args):
+                pids[name] = pid
+    return pids
+
+
+def run_graph(session: RosSession, seconds: float, log_dir: Path) -> dict[str, Any]:
+    from sensor_msgs.msg import JointState
+
+    recorder = StampRecorder(
+        session.node,
+        JointState,
+        f"/{NAMESPACE}/joint_states",
+        int(seconds * 1100) + 1000,
+        with_info=False,
+    )
+    status = StatusLog(session.node, f"/{NAMESPACE}/status")
+    ltsc = benchgraph.VENV_BIN / "ltsc"
+    argv = [
+        str(ltsc) if ltsc.exists() else "ltsc",
+        "launch",
+        "--namespace",
+        NAMESPACE,
+        "--params",
+        str(_params_file(log_dir)),
+    ]
+    launcher = benchgraph.start("ltsc_launch", argv, log_dir, benchgraph.child_environment())
+    try:
+        if not recorder.first.wait(START_TIMEOUT):
+            raise RuntimeError(f"graph: no joint_states:\n{launcher.log_tail()}")
+        benchgraph.wait_for(lambda: status.received_any, START_TIMEOUT, "controller status")
+        pids = graph_pids(launcher)
+        missing = [n for n in GRAPH_NODES if n not in pids]
+        pids["bench (this process)"] = os.getpid()
+        status.enabled = True
+        figures, load = measure(recorder, seconds, CpuMeter(pids), [launcher])
+        status.enabled = False
+    finally:
+        code = benchgraph.stop(launcher, timeout=20.0)
+        session.node.destroy_subscription(recorder.subscription)
+        session.node.destroy_subscription(status.subscription)
+    figures["status"] = status.summary()
+    figures["cpu_percent"] = load
+    figures["nodes_not_found"] = missing
+    figures["launcher_exit_code"] = code
+    return figures
+
+
+def merge_baselines(a: dict[str, Any], b: dict[str, Any]) -> dict[str, float]:
+    """Conservative baseline figures from the two halves (period p99: the larger)."""
+    ha, hb = a["header_stamp"], b["header_stamp"]
+    return {
+        "rate_hz": (ha["rate_hz"] + hb["rate_hz"]) / 2.0,
+        "period_p50_ms": max(ha["period_p50_ms"], hb["period_p50_ms"]),
+        "period_p99_ms": max(ha["period_p99_ms"], hb["period_p99_ms"]),
+        "period_p999_ms": max(ha["period_p999_ms"], hb["period_p999_ms"]),
+        "period_max_ms": max(ha["period_max_ms"], hb["period_max_ms"]),
+        "overruns_gt_1_5ms": ha["overruns_gt_1_5ms"] + hb["overruns_gt_1_5ms"],
+        "periods_gt_3ms": ha["periods_gt_3ms"] + hb["periods_gt_3ms"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short smoke run (5 s phases)")
+    parser.add_argument("--duration", type=float, help="graph phase, s (default 60, quick 5)")
+    parser.add_argument("--domain-id", type=int, help="ROS domain (default: a random one)")
+    parser.add_argument("--results-dir", help="where to write loop_timing.json")
+    args = parser.parse_args(argv)
+    seconds = args.duration or (5.0 if args.quick else 60.0)
+    domain = benchgraph.choose_domain_id(args.domain_id)
+    print(f"ROS_DOMAIN_ID={domain}, graph phase {seconds:g} s, baseline 2 × {seconds / 2:g} s")
+
+    report = Report("loop_timing", args.quick)
+    with tempfile.TemporaryDirectory(prefix="ltsc_loop_timing_") as tmp:
+        log_dir = Path(tmp)
+        session = RosSession("bench_loop_timing", events_executor=True)
+        try:
+            base_a = run_baseline(session, "thread", seconds / 2, log_dir, "thread_a")
+            print("baseline (thread), first half done")
+            try:
+                graph = run_graph(session, seconds, log_dir)
+            except (RuntimeError, TimeoutError) as exc:
+                graph = {"error": str(exc)}
+                print(f"graph phase failed: {exc}")
+            print("graph done")
+            base_b = run_baseline(session, "thread", seconds / 2, log_dir, "thread_b")
+            timer = run_baseline(session, "timer", seconds / 3, log_dir, "timer")
+        finally:
+            session.close()
+
+    baseline = merge_baselines(base_a, base_b)
+    rows = []
+    for name, fig in (
+        ("baseline thread (1st half)", base_a),
+        ("controller in full graph", graph),
+        ("baseline thread (2nd half)", base_b),
+        ("baseline rclpy timer 1 ms", timer),
+    ):
+        h = fig.get("header_stamp", {})
+        cpu = fig.get("cpu_percent")
+        cpu_text = cpu.get("controller", float("nan")) if isinstance(cpu, dict) else cpu
+        rows.append(
+            [
+                name,
+                h.get("rate_hz", float("nan")),
+                h.get("period_p50_ms", float("nan")),
+                h.get("period_p99_ms", float("nan")),
+                h.get("period_p999_ms", float("nan")),
+                h.get("period_max_ms", float("nan")),
+                h.get("overruns_gt_1_5ms", -1),
+                h.get("periods_gt_3ms", -1),
+                cpu_text,
+            ]
+        )
+    print("periods from joint_states header stamps (ms):")
+    print_table(
+        rows, ["publisher", "rate Hz", "p50", "p99", "p99.9", "max", ">1.5 ms", ">3 ms", "CPU %"]
+    )
+    if "cpu_percent" in graph:
+        print(
+            "CPU per node (% of one core): "
+            + ", ".join(f"{k}: {v:.1f}" for k, v in graph["cpu_percent"].items())
+        )
+    if "status" in graph:
+        print(f"controller's own status: {graph['status']}")
+
+    report.figures = {
+        "seconds": seconds,
+        "domain_id": domain,
+        "quoted": "periods between consecutive joint_states header stamps, measured in the "
+        "bench process (p99.9, max, histogram); arrival periods and the controller's own "
+        "status figures alongside",
+        "baseline_thread_first_half": base_a,
+        "baseline_thread_second_half": base_b,
+        "baseline_thread": baseline,
+        "baseline_timer": timer,
+        "controller_graph": graph,
+    }
+    h = graph.get("header_stamp", {})
+    nan = float("nan")
+    rate = h.get("rate_hz", nan)
+    p99 = h.get("period_p99_ms", nan)
+    report.targets = [
+        Target(
+            "controller rate error vs 1 kHz",
+            abs(rate - 1000.0) / 10.0,
+            0.1,
+            "%",
+            note=f"{rate:.2f} Hz",
+        ),
+        Target(
+            "controller period p99 / baseline p99",
+            p99 / baseline["period_p99_ms"],
+            1.2,
+            "×",
+            note=f"{p99:.3f} ms vs {baseline['period_p99_ms']:.3f} ms",
+        ),
+        Target(
+            "controller periods over 3 ms",
+            float(h.get("periods_gt_3ms", nan)),
+            0.0,
+            "",
+            note=f"max {h.get('period_max_ms', nan):.2f} ms",
+        ),
+    ]
+    print_targets(report.targets)
+    report.write(benchlib.results_dir_from(args.results_dir))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
