@@ -1,0 +1,199 @@
+"""The ``ltsc`` command: what ``ros2 launch / run / bag`` do, for this project.
+
+    ltsc launch [--only NODES] [--params FILE] [--scenario FILE] [--namespace NS]
+                [--input-source zero|profile|topic] [--profile FILE] [--duration S]
+    ltsc run <package> <executable> [args…]
+    ltsc bag record -o DIR [topics…] [--storage mcap|sqlite3] [--namespace NS] [--duration S]
+    ltsc bag play DIR [--rate R] [--loop] [--topics T…] [--namespace NS]
+
+Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
+uses to start every node) costs no more than the node itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ltsc_control.cli.errors import CliError
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.run import run_executable
+
+    return run_executable(args.package, args.executable, args.args)
+
+
+def _cmd_launch(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.launch import LaunchConfig, launch
+
+    config = LaunchConfig.from_options(
+        only=args.only,
+        namespace=args.namespace,
+        params_files=args.params or (),
+        scenario=args.scenario,
+        input_source=args.input_source,
+        profile=args.profile,
+    )
+    return launch(config, duration=args.duration)
+
+
+def _cmd_bag_record(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.bag import RecordOptions, record
+
+    return record(
+        RecordOptions(
+            output=args.output,
+            topics=tuple(args.topics),
+            storage=args.storage,
+            namespace=args.namespace,
+            duration=args.duration,
+        )
+    )
+
+
+def _cmd_bag_play(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.bag import PlayOptions, play
+
+    return play(
+        PlayOptions(
+            bag=args.bag,
+            rate=args.rate,
+            loop=args.loop,
+            topics=tuple(args.topics or ()),
+            namespace=args.namespace,
+            wait_for_subscribers=args.wait_for_subscribers,
+            delay=args.delay,
+        )
+    )
+
+
+def _cmd_bag_info(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.bag import info
+
+    return info(args.bag)
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ltsc",
+        description="Learned task space control: launch the node graph, run nodes, bags, demo.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    launch = commands.add_parser("launch", help="start the node graph (separate processes)")
+    launch.add_argument(
+        "--only",
+        action="append",
+        metavar="NODES",
+        help="comma-separated nodes to start: ftsensor_sim, controller, state, gui_bridge "
+        "(default: all)",
+    )
+    launch.add_argument(
+        "--params",
+        action="append",
+        metavar="FILE",
+        help="extra parameter YAML (ros2 --params-file format) given to every node after its "
+        "defaults; repeatable",
+    )
+    launch.add_argument("--scenario", metavar="FILE", help="scenario YAML for controller and GUI")
+    launch.add_argument("--namespace", default="ltsc", metavar="NS", help="default: ltsc")
+    launch.add_argument(
+        "--input-source",
+        choices=("zero", "profile", "topic"),
+        help="handle simulator input (default: its YAML's input_source)",
+    )
+    launch.add_argument("--profile", metavar="FILE", help="force profile for the handle simulator")
+    launch.add_argument(
+        "--duration", type=_positive, metavar="S", help="stop everything after S seconds"
+    )
+    launch.set_defaults(handler=_cmd_launch)
+
+    run = commands.add_parser("run", help="run one executable of a package, like ros2 run")
+    run.add_argument("package")
+    run.add_argument("executable")
+    run.add_argument("args", nargs=argparse.REMAINDER, help="its arguments (e.g. --ros-args …)")
+    run.set_defaults(handler=_cmd_run)
+
+    bag = commands.add_parser("bag", help="record and play rosbag2 bags (rosbags library)")
+    bag_commands = bag.add_subparsers(dest="bag_command", required=True, metavar="COMMAND")
+    rec = bag_commands.add_parser("record", help="record topics into a new bag")
+    rec.add_argument("-o", "--output", required=True, metavar="DIR", help="bag folder (new)")
+    rec.add_argument(
+        "topics",
+        nargs="*",
+        help="topics, relative to --namespace (default: handle/wrench joint_states "
+        "joint_command ee_pose status)",
+    )
+    rec.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
+    rec.add_argument("--namespace", default="ltsc", metavar="NS", help="default: ltsc")
+    rec.add_argument("--duration", type=_positive, metavar="S", help="stop after S seconds")
+    rec.set_defaults(handler=_cmd_bag_record)
+
+    ply = bag_commands.add_parser("play", help="publish a bag with its recorded timing")
+    ply.add_argument("bag", metavar="DIR")
+    ply.add_argument("--rate", type=_positive, default=1.0, help="time scale (default 1.0)")
+    ply.add_argument("--loop", action="store_true", help="play again and again")
+    ply.add_argument(
+        "--topics",
+        nargs="+",
+        metavar="T",
+        help="only these topics (relative names resolve against the namespace)",
+    )
+    ply.add_argument(
+        "--namespace",
+        metavar="NS",
+        help="publish under this namespace instead of the recorded one",
+    )
+    ply.add_argument(
+        "--wait-for-subscribers",
+        type=_non_negative,
+        default=10.0,
+        metavar="S",
+        help="wait up to S seconds for every topic to have a subscriber (default 10)",
+    )
+    ply.add_argument(
+        "--delay",
+        type=_non_negative,
+        default=0.5,
+        metavar="S",
+        help="then wait S seconds more, for the subscribers to match the player (default 0.5)",
+    )
+    ply.set_defaults(handler=_cmd_bag_play)
+
+    inf = bag_commands.add_parser("info", help="topics, types, counts and duration of a bag")
+    inf.add_argument("bag", metavar="DIR")
+    inf.set_defaults(handler=_cmd_bag_info)
+
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result: int = args.handler(args)
+    except CliError as exc:
+        name = " ".join(part for part in (args.command, getattr(args, "bag_command", None)) if part)
+        print(f"ltsc {name}: error: {exc}", file=sys.stderr)
+        return 2
+    return result
+
+
+if __name__ == "__main__":
+    sys.exit(main())
