@@ -342,6 +342,10 @@ def test_null_space_pushing_for_60_s_moves_the_elbow_and_holds_the_tip(
     assert elbow_motion > 0.1  # m: measurably reshaped
     assert worst_position < 0.5e-3
     assert math.degrees(worst_angle) < 0.05
+    # The pose-hold feedback does the holding: measured 0.0002 mm / 0.00002°, while the
+    # open-loop law (feedback removed) drifts 0.019 mm / 0.0015° over the same push.
+    assert worst_position < 0.005e-3
+    assert math.degrees(worst_angle) < 0.0005
 
 
 def test_null_space_reshaping_stops_at_a_joint_limit_and_keeps_the_pose(
@@ -381,6 +385,26 @@ def test_workspace_wall_stops_the_tip_and_lets_it_slide(kin: RobotKinematics) ->
     assert flagged > 2000
     assert controller.state.tip_position[2] == pytest.approx(wall, abs=1e-6)
     assert controller.state.tip_position[0] > tip[0] + 0.02  # slid along the wall
+
+
+@pytest.mark.parametrize("velocity_mode", ["uniform", "per_joint"])
+def test_velocity_limit(kin: RobotKinematics, velocity_mode: str) -> None:
+    """With 1 % of the URDF velocities every push is limited: uniform keeps the direction."""
+    slow = make(kin, velocity_limit_fraction=0.01, velocity_limit_mode=velocity_mode)
+    free = make(kin)
+    wrench = np.array([10.0, -5.0, 8.0, 0.3, 0.0, -0.2])
+    limited, unlimited = slow.step(wrench), free.step(wrench)
+    assert limited.velocity_limit and limited.joint_limit
+    assert not unlimited.velocity_limit
+    velocity = slow.joint_limits.velocity
+    assert np.all(np.abs(limited.qdot) <= velocity * (1 + 1e-12))
+    if velocity_mode == "uniform":
+        ratio = np.max(np.abs(unlimited.qdot) / velocity)
+        np.testing.assert_allclose(limited.qdot, unlimited.qdot / ratio, rtol=1e-12)
+    else:
+        np.testing.assert_allclose(
+            limited.qdot, np.clip(unlimited.qdot, -velocity, velocity), rtol=1e-12
+        )
 
 
 def test_joint_limits_hold_under_a_long_push(kin: RobotKinematics) -> None:
