@@ -153,7 +153,7 @@ class GuiBridgeParams:
         description="frame_id written into handle/applied_wrench",
     )
     handle_scale: float = param(
-        0.2,
+        0.25,
         unit="m",
         description="size of the virtual handle gizmo in the 3D scene",
         minimum=0.0,

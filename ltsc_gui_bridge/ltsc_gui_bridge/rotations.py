@@ -27,9 +27,10 @@ def rpy_to_rotation(rpy: Sequence[float]) -> FloatArray:
     )
 
 
-def wxyz_to_rotation(wxyz: Sequence[float]) -> FloatArray:
+def wxyz_to_rotation(wxyz: npt.ArrayLike) -> FloatArray:
     """Rotation (3, 3) of a quaternion in viser's (w, x, y, z) order; normalised first."""
-    w, x, y, z = np.asarray(wxyz, dtype=np.float64) / np.linalg.norm(wxyz)
+    q = np.asarray(wxyz, dtype=np.float64)
+    w, x, y, z = q / np.linalg.norm(q)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -56,7 +57,7 @@ def rotation_to_wxyz(rotation: npt.ArrayLike) -> FloatArray:
     else:
         s = 2.0 * math.sqrt(max(1.0 + R[2, 2] - R[0, 0] - R[1, 1], 0.0))
         q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4]
-    out = np.array(q) / np.linalg.norm(q)
+    out: FloatArray = np.array(q, dtype=np.float64) / np.linalg.norm(q)
     return out if out[0] >= 0.0 else -out
 
 

@@ -107,6 +107,7 @@ def parse_link_visuals(urdf_xml: str) -> list[LinkVisual]:
             shape = geometry[0] if geometry is not None and len(geometry) else None
             if shape is None:
                 raise UrdfVisualError(f"link {name!r}: a visual without geometry")
+            size: tuple[float, ...]
             if shape.tag == "cylinder":
                 size = (
                     _floats(shape.get("radius"), 1, f"link {name!r} cylinder radius")[0],

@@ -89,7 +89,7 @@ class HandleSpring:
             [_cap_norm(force, self.max_force), _cap_norm(torque, self.max_torque)]
         )
 
-    def wrench_from_wxyz(self, position: npt.ArrayLike, wxyz: Sequence[float]) -> FloatArray:
+    def wrench_from_wxyz(self, position: npt.ArrayLike, wxyz: npt.ArrayLike) -> FloatArray:
         """:meth:`wrench` for a viser gizmo pose (position, (w, x, y, z) quaternion)."""
         q = np.asarray(wxyz, dtype=np.float64)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
