@@ -31,7 +31,6 @@ from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.kinematics import KinematicState, RobotKinematics
 from ltsc_control.core.laws import (
     damped_pseudo_inverse,
-    learned_gain,
     pose_hold_twist,
     project_null_space,
     scale_to_max_abs,
@@ -394,7 +393,7 @@ class LearnedTaskSpaceController:
             w = np.asarray(wrench, dtype=np.float64)
         except (TypeError, ValueError, OverflowError):
             return self._zero_wrench, True
-        if w.shape != (6,) or not np.isfinite(w).all():
+        if w.shape != (6,) or not all(map(math.isfinite, w.tolist())):  # floats: cheaper
             return self._zero_wrench, True
         return w, False
 
@@ -408,30 +407,43 @@ class LearnedTaskSpaceController:
         q = state.q
         J_pinv = damped_pseudo_inverse(state.jacobian, self._damping)  # Eq. (2)
         mode = self._mode
+        workspace_limit = False
+        record_index: int | None = None
+        reshaping: FloatArray | None = None  # null-space motion, stopped at joint limits
         if mode is Mode.NULL_SPACE:
-            qdot, twist, null_space_limit = self._null_space_velocity(state, J_pinv, w)
-            workspace_limit = False
-            record_index = None
+            twist = self._hold_twist(state)
+            reshaping = self._elbow_reshaping(state, J_pinv, w)
         else:
             twist = wrench_to_twist_unchecked(w, self._params)  # v = c_p R f, ω = c_o R τ
             workspace_limit = limit_workspace_velocity(
                 state.tip_position, twist[:3], self._ts, self._limit_params
             )
-            qdot = J_pinv @ twist  # Eq. (2)
-            null_space_limit = False
-            record_index = None
             if mode is Mode.LEARNED and self._library is not None:
                 record_index = self._library.closest(state.tip_position, state.tip_rotation)
                 if record_index is not None:
-                    null_space_limit = self._add_learned_velocity(
-                        state, J_pinv, self._records[record_index], qdot
-                    )
+                    reshaping = self._learned_velocity(state, J_pinv, self._records[record_index])
+        task = J_pinv @ twist  # Eq. (2); in null space the pose-hold feedback
+        qdot = task if reshaping is None else task + reshaping  # Eq. (3)
         limits = self._limits
-        velocity_limit = limit_joint_velocity(qdot, limits)
-        q_cmd = q + self._ts * qdot
-        joint_limit = clamp_joint_positions(q, q_cmd, limits)
-        if joint_limit:
-            qdot = (q_cmd - q) / self._ts
+        ts = self._ts
+        q_cmd = q + ts * qdot
+        null_space_limit = joint_limit = False
+        if limits.in_band(q_cmd):  # the usual case: no position limit can act this cycle
+            velocity_limit = limit_joint_velocity(qdot, limits)
+            if velocity_limit:  # a shorter step along the same segment stays in the band
+                q_cmd = q + ts * qdot
+        else:
+            if reshaping is not None:
+                # Reshaping stops at the margin band instead of being clamped (pose kept).
+                alpha = null_space_limit_scale(q + ts * task, reshaping, ts, limits)
+                if alpha < 1.0:
+                    null_space_limit = True
+                    qdot = task + alpha * reshaping
+            velocity_limit = limit_joint_velocity(qdot, limits)
+            q_cmd = q + ts * qdot
+            joint_limit = clamp_joint_positions(q, q_cmd, limits)
+            if joint_limit:
+                qdot = (q_cmd - q) / ts
         if not math.isfinite(float(q_cmd.sum()) + float(twist.sum())):  # never emit NaN/inf
             q_cmd, qdot, twist = q.copy(), np.zeros_like(qdot), np.zeros(6)
         self._state = self._kinematics.compute_trusted(q_cmd.copy())
@@ -448,40 +460,31 @@ class LearnedTaskSpaceController:
             record_index=record_index,
         )
 
-    def _add_learned_velocity(
-        self, state: KinematicState, J_pinv: FloatArray, record: PoseRecord, qdot: FloatArray
-    ) -> bool:
-        """qdot += q̇_LRN (Eq. 3–5) in place; True if the null-space limit slowed q̇_LRN."""
-        q = state.q
-        gain = learned_gain(
-            state.tip_position,
-            record.position,
-            w1=self._params.learned_w1,
-            w2=self._params.learned_w2,
-            qdot_max=self._qdot_max,
-        )
-        descent = (gain * self._two_over_range_sq) * (record.q - q)  # −∇_q f at x = x̂ (Eq. 5)
+    def _learned_velocity(
+        self, state: KinematicState, J_pinv: FloatArray, record: PoseRecord
+    ) -> FloatArray:
+        """q̇_LRN = −N ∇_q f (Eq. 4–5) toward ``record``, scaled so no joint exceeds q̇_max."""
+        # g = q̇_max w1 / (‖p*_rec − p̂‖ + w2), x held at x̂ (Eq. 5); plain floats for 3 values
+        distance = math.dist(state.tip_position.tolist(), record.position.tolist())
+        gain = self._qdot_max * self._params.learned_w1 / (distance + self._params.learned_w2)
+        descent = (gain * self._two_over_range_sq) * (record.q - state.q)  # −∇_q f
         learned = project_null_space(state.jacobian, J_pinv, descent)  # −N ∇f (Eq. 4)
         scale_to_max_abs(learned, self._qdot_max)
-        # Reshaping stops at the margin band rather than being clamped there (pose kept).
-        alpha = null_space_limit_scale(q + self._ts * qdot, learned, self._ts, self._limits)
-        if alpha < 1.0:
-            learned *= alpha
-        qdot += learned  # Eq. (3)
-        return alpha < 1.0
+        return learned
 
-    def _null_space_velocity(
+    def _elbow_reshaping(
         self, state: KinematicState, J_pinv: FloatArray, w: FloatArray
-    ) -> tuple[FloatArray, FloatArray, bool]:
-        """Null-space mode: (q̇, hold twist, null-space limit hit)."""
-        force = self._handle_rotation @ w[:3]  # handle force in the base frame, on the elbow
+    ) -> FloatArray:
+        """Null-space mode: c_ns N J_elbowᵀ f with the handle force on the elbow, ≤ q̇_max."""
+        force = self._handle_rotation @ w[:3]  # handle force in the base frame
         elbow_torque = self._params.null_space_gain * (state.elbow_jacobian.T @ force)
-        reshape = project_null_space(state.jacobian, J_pinv, elbow_torque)  # c_ns N J_elbowᵀ f
+        reshape = project_null_space(state.jacobian, J_pinv, elbow_torque)
         scale_to_max_abs(reshape, self._qdot_max)
-        alpha = null_space_limit_scale(state.q, reshape, self._ts, self._limits)
-        if alpha < 1.0:
-            reshape *= alpha
-        twist = pose_hold_twist(
+        return reshape
+
+    def _hold_twist(self, state: KinematicState) -> FloatArray:
+        """Null-space mode: feedback twist toward the pose captured on entering the mode."""
+        return pose_hold_twist(
             state.tip_position,
             state.tip_rotation,
             self._hold_position,
@@ -491,5 +494,3 @@ class LearnedTaskSpaceController:
             max_linear_speed=self._params.max_linear_speed,
             max_angular_speed=self._params.max_angular_speed,
         )
-        qdot: FloatArray = reshape + J_pinv @ twist
-        return qdot, twist, alpha < 1.0
