@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from ltsc_control.core import laws
 from ltsc_control.core.controller import (
     ControllerParams,
     LearnedTaskSpaceController,
@@ -281,6 +282,58 @@ def test_learned_step_keeps_the_primary_task(kin: RobotKinematics) -> None:
         assert tip_motion <= leak * np.linalg.norm(gradient) * (1 + 1e-6)
         assert tip_motion <= 1e-3 * np.linalg.norm(naive.twist)
     assert significant > 25
+
+
+def test_controller_steps_equal_the_law_functions(kin: RobotKinematics) -> None:
+    """The controller's fast path computes exactly the laws of ``core.laws``."""
+    q_rec, record = null_space_record(kin, seconds=1.0)
+    library = RecordLibrary()
+    library.add(record)
+    rng = np.random.default_rng(3)
+    common = {"damping": 0.001, "qdot_max": math.radians(30)}
+    for _ in range(20):
+        q = Q0 + rng.normal(size=7) * 0.1
+        wrench = rng.normal(size=6) * np.array([5, 5, 5, 0.5, 0.5, 0.5])
+        state = kin.compute(q)
+        learned = make(kin, q=q, mode=Mode.LEARNED)
+        learned.set_records(library)
+        result = learned.step(wrench)
+        expected = laws.learned_joint_velocity(
+            q,
+            state.tip_position,
+            state.jacobian,
+            result.twist,
+            record_q=q_rec,
+            record_position=record.position,
+            q_range=kin.q_range,
+            w1=0.07,
+            w2=0.06,
+            **common,
+        )
+        np.testing.assert_allclose(result.qdot, expected, rtol=1e-12, atol=1e-15)
+        null_space = make(kin, q=q, mode=Mode.NULL_SPACE)
+        for _ in range(50):  # reshape a little: the tip drifts by a hair, the feedback acts
+            null_space.step(wrench)
+        state = null_space.state
+        hold_position, hold_rotation = null_space.hold_pose
+        result = null_space.step(wrench)
+        expected = laws.null_space_joint_velocity(
+            wrench[:3],
+            state.tip_position,
+            state.tip_rotation,
+            jacobian=state.jacobian,
+            elbow_jacobian=state.elbow_jacobian,
+            hold_position=hold_position,
+            hold_rotation=hold_rotation,
+            gain=0.05,
+            position_gain=2.0,
+            orientation_gain=2.0,
+            max_linear_speed=0.035,
+            max_angular_speed=0.026,
+            **common,
+        )
+        np.testing.assert_allclose(result.qdot, expected, rtol=1e-12, atol=1e-15)
+        assert 0.0 < np.linalg.norm(result.twist) < 1e-6
 
 
 def test_learned_mode_converges_to_the_record_with_the_same_tip_pose(
