@@ -3,9 +3,9 @@
 Two ways, as the controller could do it:
 
 - ``--mode thread``: a dedicated thread sleeping to absolute deadlines (perf_counter_ns,
-  period 1 ms, no catch-up bursts: a late cycle moves the next deadline to now + period
-  only if more than one period was lost); the main thread only waits for the stop signal.
-  This mirrors the controller node's loop without the work.
+  period 1 ms; a late cycle keeps the schedule, a lag over ``--max-lag`` periods restarts
+  it), optionally SCHED_FIFO and a shorter GIL switch interval; the main thread only waits
+  for the stop signal. This mirrors the controller node's loop without its work.
 - ``--mode timer``: an rclpy timer at 1 ms on a SingleThreadedExecutor (for reference).
 
 Each cycle stamps ``header.stamp`` with the node clock and publishes a 7-joint JointState
@@ -54,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--qos-depth", type=int, default=10)
     parser.add_argument("--fifo-priority", type=int, default=0, help="0: SCHED_OTHER")
     parser.add_argument("--switch-interval", type=float, default=0.0, help="sys.setswitchinterval")
+    parser.add_argument("--max-lag", type=int, default=20, help="periods behind before a restart")
     parser.add_argument("--stats-out", help="JSON file for the loop's own periods")
     args = parser.parse_args(non_ros)
 
@@ -78,18 +79,21 @@ def main(argv: list[str] | None = None) -> int:
         publisher.publish(message)
 
     def loop() -> None:
+        # The controller node's policy (ltsc_control.nodes.loop_timing.DeadlineClock):
+        # deadlines t0 + k·period; a late cycle keeps the schedule (caught up), and only
+        # a lag of more than max_lag periods restarts it from now.
         nonlocal scheduling
         scheduling = _set_fifo(args.fifo_priority)
-        deadline = time.perf_counter_ns()
+        deadline = time.perf_counter_ns() + period_ns
         while not stop.is_set():
-            cycle()
-            deadline += period_ns
-            now = time.perf_counter_ns()
-            if now - deadline > period_ns:  # lost more than a period: do not burst
-                deadline = now
-            remaining = deadline - now
+            remaining = deadline - time.perf_counter_ns()
             if remaining > 0:
                 time.sleep(remaining * 1e-9)
+            now = time.perf_counter_ns()
+            deadline += period_ns
+            if now - deadline > args.max_lag * period_ns:
+                deadline = now + period_ns
+            cycle()
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:
         stop.set()

@@ -43,7 +43,17 @@ from benchlib import Report, Target, print_table, print_targets
 
 NAMESPACE = "ltsc_bench"
 GRAPH_NODES = ("ftsensor_sim", "controller", "state", "gui_bridge")
-START_TIMEOUT = 90.0  # s: first start of four interpreters on a busy 2-core machine
+START_TIMEOUT = 90.0
+#: The controller node's defaults (controller.yaml): SCHED_FIFO 10 for the loop thread,
+#: GIL switch interval 0.2 ms, catch-up after up to 20 late periods.
+BASELINE_LIKE_CONTROLLER = (
+    "--fifo-priority",
+    "10",
+    "--switch-interval",
+    "0.0002",
+    "--max-lag",
+    "20",
+)  # s: first start of four interpreters on a busy 2-core machine
 
 
 def _params_file(directory: Path) -> Path:
