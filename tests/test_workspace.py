@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from ltsc_control.core import robot_model
 from ltsc_control.core.errors import ModelError
 
@@ -33,8 +32,16 @@ def test_interfaces_import_with_their_contract() -> None:
         assert hasattr(response, field)
     status = ControllerStatus()
     for field in (
-        "mode", "joint_limit", "workspace_limit", "null_space_limit", "recorded_count",
-        "target_reached", "in_collision", "input_stale", "loop_rate_hz", "period_p99_ms",
+        "mode",
+        "joint_limit",
+        "workspace_limit",
+        "null_space_limit",
+        "recorded_count",
+        "target_reached",
+        "in_collision",
+        "input_stale",
+        "loop_rate_hz",
+        "period_p99_ms",
         "overruns",
     ):
         assert hasattr(status, field)
@@ -50,9 +57,13 @@ def test_urdf_loads_in_pinocchio_with_published_data(variant: str) -> None:
     assert model.nq == 7
     assert tuple(model.names)[1:] == robot_model.JOINT_NAMES
     np.testing.assert_allclose(np.degrees(model.upperPositionLimit), PUBLISHED_LIMITS_DEG)
-    np.testing.assert_allclose(np.degrees(model.lowerPositionLimit), [-x for x in PUBLISHED_LIMITS_DEG])
+    np.testing.assert_allclose(
+        np.degrees(model.lowerPositionLimit), [-x for x in PUBLISHED_LIMITS_DEG]
+    )
     np.testing.assert_allclose(np.degrees(model.velocityLimit), PUBLISHED_VELOCITY_DEG_S[variant])
-    assert robot_model.VARIANTS[variant].datasheet_offsets == pytest.approx(PUBLISHED_OFFSETS[variant])
+    assert robot_model.VARIANTS[variant].datasheet_offsets == pytest.approx(
+        PUBLISHED_OFFSETS[variant]
+    )
 
 
 @pytest.mark.parametrize("variant", sorted(robot_model.VARIANTS))

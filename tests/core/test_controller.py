@@ -249,11 +249,18 @@ def test_learned_without_records_equals_naive(kin: RobotKinematics) -> None:
         assert b.record_index is None
 
 
-def test_learned_step_keeps_the_primary_task(kin: RobotKinematics) -> None:
-    """J q̇ of a learned step equals that of the naive step up to the λ² leak of N.
+@pytest.mark.parametrize(
+    ("null_space_damping", "relative_bound"),
+    [(1e-6, 1e-6), (0.001, 1e-3)],  # default projector; the literal N = I − J⁺J with λ = 0.001
+)
+def test_learned_step_keeps_the_primary_task(
+    kin: RobotKinematics, null_space_damping: float, relative_bound: float
+) -> None:
+    """J q̇ of a learned step equals J q̇ of the naive step: the learned term is −N∇f and
+    J N has the singular values λ_N²σ/(σ²+λ_N²), which bound its tip motion per unit of ∇f.
 
-    The learned term is −N∇f with the damped N of Eq. (4); J N has the singular values
-    λ²σ/(σ²+λ²), which bound its tip motion per unit of ∇f (see test_laws for λ → 0).
+    With the default λ_N = 1e-6 the tip velocity differs from the naive law's by less than
+    1e-6 of the commanded twist; with λ_N = λ = 0.001 (method.md's literal N) by up to 1e-3.
     """
     q_rec, record = null_space_record(kin, seconds=2.0)
     library = RecordLibrary()
@@ -265,7 +272,9 @@ def test_learned_step_keeps_the_primary_task(kin: RobotKinematics) -> None:
         q = Q0 + rng.normal(size=7) * 0.2
         wrench = rng.normal(size=6) * np.array([5, 5, 5, 0.5, 0.5, 0.5])
         naive = make(kin, q=q).step(wrench)
-        learned_controller = make(kin, q=q, mode=Mode.LEARNED)
+        learned_controller = make(
+            kin, q=q, mode=Mode.LEARNED, null_space_damping=null_space_damping
+        )
         learned_controller.set_records(library)
         learned = learned_controller.step(wrench)
         assert learned.record_index == 0
@@ -277,10 +286,11 @@ def test_learned_step_keeps_the_primary_task(kin: RobotKinematics) -> None:
             q, state.tip_position, q_rec, record.position, **objective
         )
         sigma = np.linalg.svd(state.jacobian, compute_uv=False)
-        leak = np.max(1e-6 * sigma / (sigma**2 + 1e-6))  # λ = 0.001
+        lam2 = null_space_damping**2
+        leak = np.max(lam2 * sigma / (sigma**2 + lam2))
         tip_motion = np.linalg.norm(state.jacobian @ term)
-        assert tip_motion <= leak * np.linalg.norm(gradient) * (1 + 1e-6)
-        assert tip_motion <= 1e-3 * np.linalg.norm(naive.twist)
+        assert tip_motion <= leak * np.linalg.norm(gradient) * (1 + 1e-6) + 1e-14
+        assert tip_motion <= relative_bound * np.linalg.norm(naive.twist)
     assert significant > 25
 
 
@@ -290,7 +300,7 @@ def test_controller_steps_equal_the_law_functions(kin: RobotKinematics) -> None:
     library = RecordLibrary()
     library.add(record)
     rng = np.random.default_rng(3)
-    common = {"damping": 0.001, "qdot_max": math.radians(30)}
+    common = {"damping": 0.001, "null_space_damping": 1e-6, "qdot_max": math.radians(30)}
     for _ in range(20):
         q = Q0 + rng.normal(size=7) * 0.1
         wrench = rng.normal(size=6) * np.array([5, 5, 5, 0.5, 0.5, 0.5])

@@ -39,6 +39,7 @@ SERVER = textwrap.dedent(
 
 def test_set_mode_service_round_trip_between_processes() -> None:
     import rclpy
+
     from ltsc_msgs.srv import SetMode
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(100, 200)))

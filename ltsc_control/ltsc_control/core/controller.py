@@ -101,6 +101,19 @@ class ControllerParams(TwistParams, LimitParams):
         maximum=1.0,
         exclusive_minimum=True,
     )
+    null_space_damping: float = param(
+        1e-6,
+        unit="1 (m and rad mixed, as J)",
+        description="λ_N of the pseudo-inverse in the null-space projector N = I − J⁺_N J. "
+        "The method writes N with the task's J⁺ (λ = damping); then null-space motion leaks "
+        "into the tip by λ²/σ per unit (≈ 1e-5 relative here). A smaller λ_N makes N an "
+        "(almost) exact projector so the primary task is not disturbed; set it equal to "
+        "damping for the literal reading",
+        equation="Eq. (4): N = I − J⁺ J",
+        minimum=0.0,
+        maximum=1.0,
+        exclusive_minimum=True,
+    )
     learned_w1: float = param(
         0.07,
         unit="m",
@@ -241,6 +254,7 @@ class LearnedTaskSpaceController:
         )
         self._ts = params.cycle_time
         self._damping = params.damping
+        self._null_space_damping = params.null_space_damping
         self._qdot_max = params.qdot_max
         self._two_over_range_sq = 2.0 / (kinematics.q_range * kinematics.q_range)  # Eq. (5)
         self._zero_wrench = np.zeros(6)
@@ -412,7 +426,7 @@ class LearnedTaskSpaceController:
         reshaping: FloatArray | None = None  # null-space motion, stopped at joint limits
         if mode is Mode.NULL_SPACE:
             twist = self._hold_twist(state)
-            reshaping = self._elbow_reshaping(state, J_pinv, w)
+            reshaping = self._elbow_reshaping(state, self._projector_inverse(state, J_pinv), w)
         else:
             twist = wrench_to_twist_unchecked(w, self._params)  # v = c_p R f, ω = c_o R τ
             workspace_limit = limit_workspace_velocity(
@@ -421,7 +435,9 @@ class LearnedTaskSpaceController:
             if mode is Mode.LEARNED and self._library is not None:
                 record_index = self._library.closest(state.tip_position, state.tip_rotation)
                 if record_index is not None:
-                    reshaping = self._learned_velocity(state, J_pinv, self._records[record_index])
+                    reshaping = self._learned_velocity(
+                        state, self._projector_inverse(state, J_pinv), self._records[record_index]
+                    )
         task = J_pinv @ twist  # Eq. (2); in null space the pose-hold feedback
         qdot = task if reshaping is None else task + reshaping  # Eq. (3)
         limits = self._limits
@@ -459,6 +475,12 @@ class LearnedTaskSpaceController:
             mode=mode,
             record_index=record_index,
         )
+
+    def _projector_inverse(self, state: KinematicState, J_pinv: FloatArray) -> FloatArray:
+        """J⁺_N of the null-space projector N = I − J⁺_N J (Eq. 4), see null_space_damping."""
+        if self._null_space_damping == self._damping:
+            return J_pinv
+        return damped_pseudo_inverse(state.jacobian, self._null_space_damping)
 
     def _learned_velocity(
         self, state: KinematicState, J_pinv: FloatArray, record: PoseRecord

@@ -72,6 +72,15 @@ def project_null_space(
     return result
 
 
+def _projector_inverse(
+    jacobian: FloatArray, J_pinv: FloatArray, damping: float, null_space_damping: float | None
+) -> FloatArray:
+    """The J⁺ used inside N: the task's own when λ_N is None or equal to λ."""
+    if null_space_damping is None or null_space_damping == damping:
+        return J_pinv
+    return damped_pseudo_inverse(jacobian, null_space_damping)
+
+
 def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
     """Scale ``vector`` in place, uniformly, so that no element exceeds ``limit`` in magnitude.
 
@@ -208,8 +217,12 @@ def learned_joint_velocity(
     w1: float,
     w2: float,
     qdot_max: float,
+    null_space_damping: float | None = None,
 ) -> FloatArray:
     """q̇ = J⁺ ẋ_cmd + q̇_LRN (Eq. 3), rad/s; equals the naive law without a record.
+
+    ``null_space_damping`` (λ_N) is the damping of the J⁺ inside N = I − J⁺ J; None uses
+    ``damping`` (the literal reading of the method).
 
     q, position: current q̂ (rad) and tip position p̂ (m); the record (q*_rec, p*_rec) is the
     closest one to x̂, e.g. from ``RecordLibrary.closest``.
@@ -218,13 +231,14 @@ def learned_joint_velocity(
     qdot = naive_joint_velocity(jacobian, twist, damping=damping, pseudo_inverse=J_pinv)
     if record_q is None or record_position is None:
         return qdot
+    N_pinv = _projector_inverse(jacobian, J_pinv, damping, null_space_damping)
     return qdot + learned_null_space_velocity(
         q,
         position,
         record_q,
         record_position,
         jacobian=jacobian,
-        pseudo_inverse=J_pinv,
+        pseudo_inverse=N_pinv,
         q_range=q_range,
         w1=w1,
         w2=w2,
@@ -315,16 +329,18 @@ def null_space_joint_velocity(
     orientation_gain: float,
     max_linear_speed: float,
     max_angular_speed: float,
+    null_space_damping: float | None = None,
 ) -> FloatArray:
     """Null-space mode: q̇ = c_ns N J_elbowᵀ f (saturated) + J⁺ [K_p e_p; K_o e_o] (rad/s).
 
     The controller applies the same two terms, with the joint limit on the first one.
+    ``null_space_damping`` as in :func:`learned_joint_velocity`.
     """
     J_pinv = damped_pseudo_inverse(jacobian, damping)
     reshape = elbow_null_space_velocity(
         force,
         jacobian=jacobian,
-        pseudo_inverse=J_pinv,
+        pseudo_inverse=_projector_inverse(jacobian, J_pinv, damping, null_space_damping),
         elbow_jacobian=elbow_jacobian,
         gain=gain,
         qdot_max=qdot_max,

@@ -86,13 +86,9 @@ def _check_number(info: ParamInfo, value: Any, where: str) -> float | int:
         raise ParameterError(f"{where}: must be finite [{info.unit}], got {value!r}")
     if info.minimum is not None:
         if info.exclusive_minimum and not value > info.minimum:
-            raise ParameterError(
-                f"{where}: must be > {info.minimum} {info.unit}, got {value!r}"
-            )
+            raise ParameterError(f"{where}: must be > {info.minimum} {info.unit}, got {value!r}")
         if not info.exclusive_minimum and value < info.minimum:
-            raise ParameterError(
-                f"{where}: must be >= {info.minimum} {info.unit}, got {value!r}"
-            )
+            raise ParameterError(f"{where}: must be >= {info.minimum} {info.unit}, got {value!r}")
     if info.maximum is not None and value > info.maximum:
         raise ParameterError(f"{where}: must be <= {info.maximum} {info.unit}, got {value!r}")
     return value

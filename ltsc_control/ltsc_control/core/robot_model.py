@@ -95,7 +95,8 @@ def _link(name: str, length: float, radius: float, material: str, mass: float) -
     <inertial>
       <origin xyz="0 0 {length / 2:.6g}" rpy="0 0 0"/>
       <mass value="{mass:.6g}"/>
-      <inertia ixx="{inertia:.6g}" iyy="{inertia:.6g}" izz="{inertia_z:.6g}" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="{inertia:.6g}" iyy="{inertia:.6g}" izz="{inertia_z:.6g}" \
+ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
 {_cylinder(length, radius, material)}
@@ -160,7 +161,9 @@ def build_urdf(
         f'    <origin xyz="0 0 {seg[7]:.6g}" rpy="0 0 0"/>\n'
         "  </joint>\n"
     )
-    parts.append(_link("endoscope_shaft", endoscope_length, endoscope_radius, "endoscope_steel", 0.2))
+    parts.append(
+        _link("endoscope_shaft", endoscope_length, endoscope_radius, "endoscope_steel", 0.2)
+    )
     parts.append(
         '  <joint name="endoscope_mount" type="fixed">\n'
         f'    <parent link="{FLANGE_FRAME}"/>\n'
@@ -179,7 +182,7 @@ def build_urdf(
 
 
 def default_urdf_path(variant: str = DEFAULT_VARIANT) -> Path:
-    """Path of the committed URDF of ``variant`` (``ltsc_control/urdf/<variant>_endoscope.urdf``)."""
+    """Path of the committed URDF of ``variant``: ``ltsc_control/urdf/<variant>_endoscope.urdf``."""
     get_variant(variant)
     return Path(__file__).resolve().parents[2] / "urdf" / f"{variant}_endoscope.urdf"
 
