@@ -9,9 +9,15 @@ import numpy as np
 import pytest
 import yaml
 from ltsc_control.core.collision import ArmCollisionModel
+from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.errors import ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.records import quaternion_to_rotation, rotation_to_quaternion
+from ltsc_control.core.records import (
+    PoseRecord,
+    RecordLibrary,
+    quaternion_to_rotation,
+    rotation_to_quaternion,
+)
 from ltsc_control.core.scenario import (
     Scenario,
     load_scenario,
@@ -198,6 +204,47 @@ def test_the_opposite_self_motion_is_blocked_by_the_second_sphere(
     away = 2 * q_naive - paper.reference_configuration
     walk = self_motion(kinematics, paper, q_naive, towards=away, steps=800)
     assert all(collision.in_collision(q, paper.obstacles) for q, _ in walk)  # 80 deg of it
+
+
+def test_learned_control_from_the_start_ends_collision_free_at_the_target(
+    paper: Scenario, kinematics: RobotKinematics, collision: ArmCollisionModel
+) -> None:
+    """Task L: the reference configuration recorded at the target, the same operator pushes."""
+    assert paper.reference_configuration is not None
+    cycle = 0.005  # s
+    params = ControllerParams.from_mapping({"cycle_time": cycle})
+    reference = kinematics.compute(paper.reference_configuration)
+    library = RecordLibrary()
+    library.add(PoseRecord(reference.tip_position, reference.tip_rotation, reference.q))
+    controller = LearnedTaskSpaceController(
+        kinematics, params, paper.initial_configuration, mode=Mode.LEARNED
+    )
+    controller.set_records(library)
+    force_gain = params.force_gain_mm_per_n_s / 1000.0  # m/(N s)
+    torque_gain = math.radians(params.torque_gain_deg_per_n_m_s)  # rad/(N m s)
+    arrived = None
+    for k in range(round(60.0 / cycle)):
+        state = controller.state
+        # push as the naive operator does: towards the target, saturated at the speed limits
+        v = saturate(3.0 * (paper.target_position - state.tip_position), MAX_SPEED)
+        w = saturate(
+            3.0 * rotation_error(state.tip_rotation, paper.target_rotation), MAX_ANGULAR_SPEED
+        )
+        controller.step(np.concatenate([v / force_gain, w / torque_gain]))
+        if arrived is None and target_reached(state.tip_position, state.tip_rotation, paper):
+            arrived = k * cycle
+        if (
+            arrived is not None
+            and k % 10 == 0
+            and not collision.in_collision(controller.q, paper.obstacles)
+        ):
+            break
+    else:
+        raise AssertionError("learned control did not clear the obstacles within 60 s")
+    assert arrived is not None and arrived < 15.0  # s
+    assert k * cycle < 45.0  # s: the study's ~30 s task
+    state = controller.state
+    assert target_reached(state.tip_position, state.tip_rotation, paper)
 
 
 # ------------------------------------------------------------------ target checks
