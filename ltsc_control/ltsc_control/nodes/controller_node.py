@@ -1,0 +1,658 @@
+"""Controller node: the 1 kHz learned task space control loop of the virtual iiwa.
+
+Threads (see docs/nodes.md):
+
+- **control loop** (own thread, optionally SCHED_FIFO): sleeps to absolute deadlines on the
+  monotonic clock, applies queued requests between steps, reads the latest handle wrench
+  (watchdog), calls ``LearnedTaskSpaceController.step`` and publishes ``joint_states``,
+  ``joint_command`` (every cycle), ``ee_pose`` and ``status`` (at their rates). It never
+  waits on the executor.
+- **executor** (main thread): subscriptions and services. Callbacks only convert messages
+  and enqueue requests for the loop; a service waits (bounded) for the loop's reply.
+- **state client** (own thread): a hidden helper node whose executor handles the replies of
+  ``state/add_record``, so the record service can wait for the state node without blocking
+  its own executor on itself.
+
+Topics, services and parameters are listed in docs/nodes.md; names are relative.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import queue
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from ltsc_control.conversions import (
+    StatusFlags,
+    configuration_from_names,
+    fill_joint_state,
+    fill_pose_stamped,
+    fill_status,
+    library_from_msg,
+    record_to_msg,
+    wrench_from_msg,
+)
+from ltsc_control.core.collision import ArmCollisionModel
+from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
+from ltsc_control.core.errors import LtscError, ParameterError, ScenarioError
+from ltsc_control.core.kinematics import RobotKinematics
+from ltsc_control.core.params import param, validate_fields
+from ltsc_control.core.records import RecordLibrary, RecordThresholds
+from ltsc_control.core.robot_model import JOINT_NAMES
+from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
+from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
+from ltsc_control.nodes.state_node import LIBRARY_QOS
+from ltsc_control.resources import ResourceNotFoundError, resource_path
+from ltsc_msgs.msg import ControllerStatus, RecordedPoseArray
+from ltsc_msgs.srv import AddRecord, LoadScenario, RecordPose, SetConfiguration, SetMode
+
+NODE_NAME = "controller"
+PACKAGE_PREFIX = "package://"
+DEFAULT_SCENARIO = "package://ltsc_control/scenarios/paper.yaml"
+
+# Commands and state out, every cycle: reliable (a best-effort subscriber matches it too),
+# 100 samples (0.1 s at 1 kHz) kept for a subscriber that is briefly late to acknowledge.
+STREAM_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE
+)
+# The handle stream in: best effort, keep last 5 (qos_profile_sensor_data). It matches the
+# handle simulator's best-effort publisher and any reliable one; a stale sample is useless.
+WRENCH_QOS = qos_profile_sensor_data
+# robot_description: latched for late subscribers (as robot_state_publisher does).
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+R = TypeVar("R")
+
+
+@dataclass(frozen=True)
+class ControllerNodeParams:
+    """Parameters of the controller node's plumbing (the method's are ControllerParams)."""
+
+    initial_configuration: tuple[float, ...] = param(
+        (0.0, 0.5236, 0.0, -1.5708, 0.0, 1.0472, 0.0),
+        unit="rad",
+        description="q̂ at start when no scenario is loaded (the scenario's initial "
+        "configuration otherwise)",
+        minimum=-math.pi,
+        maximum=math.pi,
+        length=7,
+    )
+    scenario_file: str = param(
+        DEFAULT_SCENARIO,
+        unit="",
+        description="scenario YAML for target_reached / in_collision and the initial "
+        "configuration; package://<pkg>/<path> is looked up in the package; empty: none",
+    )
+    wrench_timeout: float = param(
+        0.05,
+        unit="s",
+        description="watchdog: no fresh finite handle/wrench for this long -> zero twist, "
+        "input_stale",
+        minimum=0.0,
+        maximum=10.0,
+        exclusive_minimum=True,
+    )
+    ee_pose_rate: float = param(
+        1000.0,
+        unit="Hz",
+        description="rate of ee_pose (tip pose); at or above the loop rate: every cycle",
+        minimum=1.0,
+        maximum=10000.0,
+    )
+    status_rate: float = param(
+        100.0,
+        unit="Hz",
+        description="rate of status (ControllerStatus)",
+        minimum=50.0,
+        maximum=1000.0,
+    )
+    stats_window: float = param(
+        1.0,
+        unit="s",
+        description="window of the loop statistics in status (rate, p50/p99/max period)",
+        minimum=0.01,
+        maximum=60.0,
+    )
+    overrun_threshold: float = param(
+        0.0015,
+        unit="s",
+        description="a loop period longer than this counts as an overrun",
+        minimum=0.0,
+        exclusive_minimum=True,
+    )
+    realtime_priority: int = param(
+        10,
+        unit="",
+        description="SCHED_FIFO priority of the control thread; 0: normal scheduling. "
+        "If the system refuses it the node warns and carries on",
+        minimum=0,
+        maximum=99,
+    )
+    switch_interval: float = param(
+        0.0002,
+        unit="s",
+        description="Python's thread switch interval (sys.setswitchinterval), so the loop "
+        "thread gets the GIL promptly; 0: leave Python's default (0.005 s)",
+        minimum=0.0,
+        maximum=0.1,
+    )
+    executor: str = param(
+        "events",
+        unit="",
+        description="executor for subscriptions and services: events "
+        "(rclpy.experimental.EventsExecutor, lower CPU) or single_threaded",
+        choices=("events", "single_threaded"),
+    )
+    state_service_timeout: float = param(
+        2.0,
+        unit="s",
+        description="how long record_pose waits for the state node's state/add_record reply",
+        minimum=0.0,
+        maximum=60.0,
+        exclusive_minimum=True,
+    )
+    publish_robot_description: bool = param(
+        False,
+        unit="",
+        description="publish the URDF on robot_description (latched); normally the GUI "
+        "bridge does it",
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+READ_ONLY = (
+    "robot_variant",
+    "endoscope_length",
+    "initial_configuration",
+    "realtime_priority",
+    "switch_interval",
+    "executor",
+    "stats_window",
+    "publish_robot_description",
+)
+
+
+def resolve_scenario_file(value: str) -> Path | None:
+    """The scenario path of a parameter value: None for empty, package:// looked up."""
+    if not value:
+        return None
+    if value.startswith(PACKAGE_PREFIX):
+        package, _, relative = value[len(PACKAGE_PREFIX) :].partition("/")
+        try:
+            return resource_path(package, relative)
+        except ResourceNotFoundError as exc:
+            raise ScenarioError(f"{value}: {exc}") from exc
+    return Path(value).expanduser().absolute()
+
+
+class _LoopRequest:
+    """A function to run in the control loop between two steps, and its outcome."""
+
+    __slots__ = ("done", "error", "function", "result")
+
+    def __init__(self, function: Callable[[LearnedTaskSpaceController], Any]) -> None:
+        self.function = function
+        self.done = threading.Event()
+        self.result: Any = None
+        self.error: Exception | None = None
+
+
+class LoopUnavailableError(LtscError):
+    """The control loop did not answer a request in time (stopped or stalled)."""
+
+
+class ControllerNode(LtscNode):
+    """The controller node (see the module docstring)."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self._settings = DataclassParameters(
+            self,
+            [ControllerParams, RecordThresholds, ControllerNodeParams],
+            read_only=READ_ONLY,
+            on_change=self._on_parameters_changed,
+        )
+        node_params = self._settings.get(ControllerNodeParams)
+        params = self._settings.get(ControllerParams)
+        if node_params.switch_interval > 0.0:
+            sys.setswitchinterval(node_params.switch_interval)
+        self._kinematics = RobotKinematics.from_variant(
+            params.robot_variant, endoscope_length=params.endoscope_length
+        )
+        self._collision = ArmCollisionModel.from_kinematics(self._kinematics)
+        self._scenario = self._load_scenario_parameter(node_params.scenario_file)
+        q_initial = (
+            self._scenario.initial_configuration
+            if self._scenario is not None
+            else np.array(node_params.initial_configuration)
+        )
+        try:
+            self._controller = LearnedTaskSpaceController(self._kinematics, params, q_initial)
+        except ParameterError as exc:
+            source = "scenario initial_configuration" if self._scenario else "initial_configuration"
+            raise ParameterError(f"{source}: {exc}") from exc
+        self._joint_names = list(self._kinematics.joint_names)
+
+        # Loop <-> executor hand-over (the loop owns the controller and the scenario).
+        self._requests: queue.SimpleQueue[_LoopRequest] = queue.SimpleQueue()
+        self._latest_wrench: tuple[np.ndarray, int] | None = None  # (wrench, receive ns)
+        self._rejected_wrenches = 0
+        self._stop = threading.Event()
+        self._loop_alive = False
+        self._library: RecordLibrary | None = None
+
+        self._joint_state_pub = self.create_publisher(JointState, "joint_states", STREAM_QOS)
+        self._joint_command_pub = self.create_publisher(JointState, "joint_command", STREAM_QOS)
+        self._ee_pose_pub = self.create_publisher(PoseStamped, "ee_pose", STREAM_QOS)
+        self._status_pub = self.create_publisher(ControllerStatus, "status", STREAM_QOS)
+        self._description_pub = None
+        if node_params.publish_robot_description:
+            self._description_pub = self.create_publisher(String, "robot_description", LATCHED_QOS)
+            self._description_pub.publish(String(data=self._kinematics.urdf))
+
+        self.create_subscription(WrenchStamped, "handle/wrench", self._on_wrench, WRENCH_QOS)
+        self.create_subscription(
+            RecordedPoseArray, "recorded_poses", self._on_recorded_poses, LIBRARY_QOS
+        )
+        self.create_service(Trigger, "controller/toggle_space", self._on_toggle_space)
+        self.create_service(SetMode, "controller/set_mode", self._on_set_mode)
+        self.create_service(RecordPose, "controller/record_pose", self._on_record_pose)
+        self.create_service(
+            SetConfiguration, "controller/set_configuration", self._on_set_configuration
+        )
+        self.create_service(LoadScenario, "controller/load_scenario", self._on_load_scenario)
+
+        # A hidden helper node for the state node's service: its replies are taken by its
+        # own executor thread, so record_pose can wait for them (see module docstring).
+        self._client_node = Node(
+            "_controller_state_client",
+            namespace=self.get_namespace(),
+            context=self.context,
+            use_global_arguments=False,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        self._add_record = self._client_node.create_client(AddRecord, "state/add_record")
+        self._client_executor = SingleThreadedExecutor(context=self.context)
+        self._client_executor.add_node(self._client_node)
+        self._client_thread = threading.Thread(
+            target=self._spin_client, name="ltsc-state-client", daemon=True
+        )
+        self._client_thread.start()
+
+        self._loop_thread = threading.Thread(
+            target=self._run_loop, name="ltsc-control-loop", daemon=True
+        )
+        self._loop_thread.start()
+        scenario = self._scenario.name if self._scenario else "none"
+        self.get_logger().info(
+            f"{params.robot_variant} + {params.endoscope_length} m endoscope, "
+            f"Ts = {params.cycle_time * 1e3:g} ms, scenario {scenario}, "
+            f"executor {node_params.executor}"
+        )
+
+    # -- scenario ------------------------------------------------------------------------
+
+    def _load_scenario_parameter(self, value: str) -> Scenario | None:
+        try:
+            path = resolve_scenario_file(value)
+            return None if path is None else self._read_scenario(path)
+        except ScenarioError as exc:
+            raise ScenarioError(f"scenario_file: {exc}") from exc
+
+    def _read_scenario(self, path: Path) -> Scenario:
+        scenario = load_scenario(path)
+        params = self._settings.get(ControllerParams)
+        if (scenario.robot_variant, scenario.endoscope_length) != (
+            params.robot_variant,
+            params.endoscope_length,
+        ):
+            self.get_logger().warning(
+                f"scenario {scenario.name} was designed for {scenario.robot_variant} + "
+                f"{scenario.endoscope_length} m endoscope; this controller runs "
+                f"{params.robot_variant} + {params.endoscope_length} m"
+            )
+        return scenario
+
+    # -- executor side: subscriptions ----------------------------------------------------
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        wrench = wrench_from_msg(msg)
+        if not np.isfinite(wrench).all():  # dropped: the watchdog sees no fresh sample
+            self._rejected_wrenches += 1
+            return
+        self._latest_wrench = (wrench, time.perf_counter_ns())
+
+    def _on_recorded_poses(self, msg: RecordedPoseArray) -> None:
+        try:
+            library = library_from_msg(
+                msg, thresholds=self._settings.get(RecordThresholds), joint_names=JOINT_NAMES
+            )
+        except LtscError as exc:
+            self.get_logger().error(f"recorded_poses ignored: {exc}")
+            return
+        self._submit(lambda _: self._apply_records(library))
+
+    # -- executor side: services ---------------------------------------------------------
+
+    def _submit(self, function: Callable[[LearnedTaskSpaceController], Any]) -> _LoopRequest:
+        request = _LoopRequest(function)
+        self._requests.put(request)
+        return request
+
+    def _in_loop(self, function: Callable[[LearnedTaskSpaceController], R]) -> R:
+        """Run ``function`` in the loop between two steps and return its result (or raise)."""
+        if not self._loop_alive:
+            raise LoopUnavailableError("the control loop is not running")
+        request = self._submit(function)
+        if not request.done.wait(timeout=1.0):
+            raise LoopUnavailableError("the control loop did not answer within 1 s")
+        if request.error is not None:
+            raise request.error
+        result: R = request.result
+        return result
+
+    def _on_toggle_space(
+        self, request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
+        try:
+            mode = self._in_loop(lambda c: c.toggle_space())
+        except LtscError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success = True
+        response.message = f"mode {mode.name}"
+        return response
+
+    def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response) -> Any:
+        try:
+            self._in_loop(lambda c: c.set_mode(request.mode))
+        except LtscError as exc:  # ParameterError for an unknown mode
+            response.success, response.message = False, str(exc)
+            return response
+        response.success = True
+        response.message = f"mode {Mode(request.mode).name}"
+        return response
+
+    def _on_record_pose(self, request: RecordPose.Request, response: RecordPose.Response) -> Any:
+        service = self._add_record.srv_name
+        if not self._add_record.service_is_ready():
+            response.success = False
+            response.message = f"not recorded: the state node is not running ({service} absent)"
+            return response
+        stamp_ns = self.get_clock().now().nanoseconds
+        try:
+            record = self._in_loop(lambda c: c.make_record(stamp_ns))
+        except LtscError as exc:
+            response.success, response.message = False, f"not recorded: {exc}"
+            return response
+        future = self._add_record.call_async(
+            AddRecord.Request(record=record_to_msg(record, self._joint_names))
+        )
+        answered = threading.Event()
+        future.add_done_callback(lambda _: answered.set())
+        timeout = self._settings.get(ControllerNodeParams).state_service_timeout
+        if not answered.wait(timeout=timeout) or future.result() is None:
+            self._add_record.remove_pending_request(future)
+            response.success = False
+            response.message = f"not recorded: no reply from {service} within {timeout:g} s"
+            return response
+        reply = future.result()
+        response.success = reply.success
+        response.index = reply.index
+        response.overwritten = reply.overwritten
+        response.count = reply.count
+        response.message = reply.message
+        return response
+
+    def _on_set_configuration(
+        self, request: SetConfiguration.Request, response: SetConfiguration.Response
+    ) -> Any:
+        def apply(c: LearnedTaskSpaceController) -> None:
+            q = configuration_from_names(
+                list(request.name), list(request.position), self._joint_names, c.q
+            )
+            c.set_configuration(q)
+
+        try:
+            self._in_loop(apply)
+        except (LtscError, ValueError) as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.message = True, "configuration set"
+        return response
+
+    def _on_load_scenario(
+        self, request: LoadScenario.Request, response: LoadScenario.Response
+    ) -> Any:
+        value = request.path or self._settings.get(ControllerNodeParams).scenario_file
+        try:
+            path = resolve_scenario_file(value)
+            scenario = None if path is None else self._read_scenario(path)
+        except ScenarioError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+
+        def apply(c: LearnedTaskSpaceController) -> None:
+            if scenario is not None and request.reset_configuration:
+                c.set_configuration(scenario.initial_configuration)
+            self._scenario = scenario
+
+        try:
+            self._in_loop(apply)
+        except (LtscError, ValueError) as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success = True
+        response.name = scenario.name if scenario else ""
+        response.message = f"scenario {scenario.name} from {path}" if scenario else "no scenario"
+        return response
+
+    def _on_parameters_changed(self, changed: set[type]) -> None:
+        if ControllerParams not in changed:
+            return
+        params = self._settings.get(ControllerParams)
+
+        def rebuild(c: LearnedTaskSpaceController) -> None:
+            new = LearnedTaskSpaceController(self._kinematics, params, c.q, mode=c.task_mode)
+            if c.mode is Mode.NULL_SPACE:
+                new.set_mode(Mode.NULL_SPACE)
+            new.set_records(self._library)
+            self._controller = new
+
+        self._submit(rebuild)
+
+    # -- the control loop ----------------------------------------------------------------
+
+    def _apply_records(self, library: RecordLibrary) -> None:
+        """In the loop: the learned law uses ``library`` from now on."""
+        self._controller.set_records(library)
+        self._library = library
+
+    def _drain_requests(self) -> None:
+        while True:
+            try:
+                request = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                request.result = request.function(self._controller)
+            except Exception as exc:  # handed back to the waiting service callback
+                request.error = exc
+            request.done.set()
+
+    def _run_loop(self) -> None:
+        node_params = self._settings.get(ControllerNodeParams)
+        refused = request_realtime(node_params.realtime_priority)
+        if refused:
+            self.get_logger().warning(f"{refused}; running with normal scheduling")
+        period_ns = round(self._settings.get(ControllerParams).cycle_time * 1e9)
+        window = max(2, round(node_params.stats_window * 1e9 / period_ns))
+        stats = LoopStatistics(window, round(node_params.overrun_threshold * 1e9))
+        clock = DeadlineClock(period_ns)
+        ros_clock = self.get_clock()
+        zero = np.zeros(6)
+        joint_state = JointState()
+        joint_command = JointState()
+        pose = PoseStamped()
+        status = ControllerStatus()
+        names = self._joint_names
+        limits = [False, False, False]  # joint, workspace, null-space since the last status
+        next_pose_ns = 0
+        next_status_ns = 0
+        self._loop_alive = True
+        try:
+            while not self._stop.is_set():
+                now = clock.wait()
+                stats.tick(now)
+                if not self._requests.empty():
+                    self._drain_requests()
+                node_params = self._settings.get(ControllerNodeParams)
+                latest = self._latest_wrench
+                timeout_ns = node_params.wrench_timeout * 1e9
+                if latest is None or now - latest[1] > timeout_ns:
+                    stale, wrench = True, zero
+                else:
+                    stale, wrench = False, latest[0]
+                result = self._controller.step(wrench)
+                limits[0] |= result.joint_limit
+                limits[1] |= result.workspace_limit
+                limits[2] |= result.null_space_limit
+                stamp = ros_clock.now().to_msg()
+                fill_joint_state(joint_state, stamp, names, result.q_cmd, result.qdot)
+                self._joint_state_pub.publish(joint_state)
+                fill_joint_state(joint_command, stamp, names, result.q_cmd, result.qdot)
+                self._joint_command_pub.publish(joint_command)
+                if now >= next_pose_ns:
+                    next_pose_ns = now + int(1e9 / node_params.ee_pose_rate) - period_ns // 2
+                    self._ee_pose_pub.publish(
+                        fill_pose_stamped(pose, self._controller.state, stamp)
+                    )
+                if now >= next_status_ns:
+                    next_status_ns = now + int(1e9 / node_params.status_rate) - period_ns // 2
+                    stats.overrun_ns = round(node_params.overrun_threshold * 1e9)
+                    flags = self._status_flags(latest, now, stale, limits)
+                    self._status_pub.publish(fill_status(status, stamp, flags, stats.figures()))
+                    limits = [False, False, False]
+                new_period = round(self._settings.get(ControllerParams).cycle_time * 1e9)
+                if new_period != clock.period_ns:
+                    clock.set_period(new_period)
+        except Exception as exc:
+            if self._stop.is_set() or not self.context.ok():
+                return  # shutting down: the context went first (Ctrl-C)
+            self.get_logger().fatal(f"control loop stopped: {exc!r}")  # a bug: say so loudly
+            raise
+        finally:
+            self._loop_alive = False
+            self._fail_pending_requests()
+
+    def _status_flags(
+        self, latest: tuple[np.ndarray, int] | None, now: int, stale: bool, limits: list[bool]
+    ) -> StatusFlags:
+        controller = self._controller
+        state = controller.state
+        scenario = self._scenario
+        reached = collision = False
+        if scenario is not None:
+            reached = target_reached(state.tip_position, state.tip_rotation, scenario)
+            collision = self._collision.in_collision(state.q, scenario.obstacles)
+        if latest is None:
+            message = "input stale: no handle/wrench received yet"
+        elif stale:
+            message = f"input stale: no fresh handle/wrench for {(now - latest[1]) * 1e-9:.3f} s"
+        else:
+            message = ""
+        return StatusFlags(
+            mode=int(controller.mode),
+            joint_limit=limits[0],
+            workspace_limit=limits[1],
+            null_space_limit=limits[2],
+            recorded_count=controller.record_count,
+            target_reached=reached,
+            in_collision=collision,
+            input_stale=stale,
+            rejected_wrenches=self._rejected_wrenches,
+            scenario=scenario.name if scenario else "",
+            message=message,
+        )
+
+    def _fail_pending_requests(self) -> None:
+        while True:
+            try:
+                request = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            request.error = LoopUnavailableError("the control loop stopped")
+            request.done.set()
+
+    # -- spinning and shutdown -----------------------------------------------------------
+
+    def _spin_client(self) -> None:
+        with contextlib.suppress(ExternalShutdownException):
+            self._client_executor.spin()
+
+    def spin(self) -> None:
+        """Spin subscriptions and services in this thread until shutdown."""
+        kind = self._settings.get(ControllerNodeParams).executor
+        if kind == "single_threaded":
+            super().spin()
+            return
+        from rclpy.experimental import EventsExecutor  # type: ignore[attr-defined]
+
+        executor = EventsExecutor(context=self.context)
+        executor.add_node(self)
+        # spin_once in a loop: EventsExecutor.spin() of these wheels dropped subscription
+        # callbacks in a probe (see docs/nodes.md), spin_once delivers them.
+        while self.context.ok() and self._loop_thread.is_alive():
+            executor.spin_once(timeout_sec=0.1)
+        if not self._loop_thread.is_alive() and self.context.ok():
+            raise LtscError("the control loop stopped; see the log above")
+
+    def close(self) -> None:
+        """Stop the loop and the helper thread."""
+        self._stop.set()
+        if self._loop_thread.is_alive():
+            self._loop_thread.join(timeout=2.0)
+        self._client_executor.shutdown(timeout_sec=1.0)
+        self._client_node.destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``controller_node``."""
+    return run_node(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
