@@ -47,6 +47,12 @@
     # λ of the damped pseudo-inverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ [1 (m and rad mixed, as J)]; Eq.
     # (2)
     damping: 0.001
+    # λ_N of the pseudo-inverse in the null-space projector N = I − J⁺_N J. The method
+    # writes N with the task's J⁺ (λ = damping); then null-space motion leaks into the tip
+    # by λ²/σ per unit (≈ 1e-5 relative here). A smaller λ_N makes N an (almost) exact
+    # projector so the primary task is not disturbed; set it equal to damping for the
+    # literal reading [1 (m and rad mixed, as J)]; Eq. (4): N = I − J⁺ J
+    null_space_damping: 1.0e-06
     # w1, tuning weight of the learned objective [m]; Eq. (5)
     learned_w1: 0.07
     # w2, keeps the learned objective bounded at the record position [m]; Eq. (5)
