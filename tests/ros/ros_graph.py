@@ -329,10 +329,12 @@ class RosGraph:
         executable: str,
         params: dict[str, Any] | None = None,
         params_file: Path | None = None,
+        sub_namespace: str = "",
     ) -> NodeProcess:
+        """A node in the graph's namespace (or ``<namespace>/<sub_namespace>``), not started."""
         node = NodeProcess(
             executable,
-            namespace=self.namespace,
+            namespace=f"{self.namespace}/{sub_namespace}" if sub_namespace else self.namespace,
             env=self.env,
             log_dir=self.log_dir,
             params=params,
