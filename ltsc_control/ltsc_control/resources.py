@@ -25,7 +25,7 @@ def package_share(package: str) -> Path:
             if (root / "package.xml").is_file() and root.name == package:
                 return root
     try:
-        from ament_index_python.packages import (  # type: ignore[import-not-found]
+        from ament_index_python.packages import (
             PackageNotFoundError,
             get_package_share_directory,
         )
