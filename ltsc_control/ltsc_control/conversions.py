@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -179,10 +180,16 @@ def fill_pose_stamped(
         float(p[1]),
         float(p[2]),
     )
-    x, y, z, w = rotation_to_quaternion(state.tip_rotation)
+    x, y, z, w = _fast_quaternion(state.tip_rotation)
     o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = float(x), float(y), float(z), float(w)
+    o.x, o.y, o.z, o.w = x, y, z, w
     return msg
+
+
+def _fast_quaternion(rotation: FloatArray) -> tuple[float, float, float, float]:
+    """(x, y, z, w), w >= 0, of a rotation matrix via pinocchio (C++: ~10x faster, per cycle)."""
+    x, y, z, w = (float(v) for v in pin.Quaternion(rotation).coeffs())
+    return (x, y, z, w) if w >= 0.0 else (-x, -y, -z, -w)
 
 
 def pose_stamped_from_state(

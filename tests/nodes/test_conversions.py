@@ -126,3 +126,17 @@ def test_every_parameter_has_a_typed_descriptor_with_its_unit() -> None:
     assert cv.parameter_default(by_name["handle_rotation_rpy"]) == [0.0, 0.0, 0.0]
     limits = cv.parameter_descriptor(by_name["max_linear_speed"]).additional_constraints
     assert "m/s" in limits
+
+
+def test_ee_pose_quaternion_matches_the_records_convention() -> None:
+    from geometry_msgs.msg import PoseStamped
+    from ltsc_control.core.records import rotation_to_quaternion
+
+    kinematics = RobotKinematics.from_variant()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        state = kinematics.compute(rng.uniform(-2.0, 2.0, 7))
+        msg = cv.fill_pose_stamped(PoseStamped(), state, cv.time_from_ns(0))
+        o = msg.pose.orientation
+        expected = rotation_to_quaternion(state.tip_rotation)
+        np.testing.assert_allclose([o.x, o.y, o.z, o.w], expected, atol=1e-12)
