@@ -84,8 +84,9 @@
     scenario_file: package://ltsc_control/scenarios/paper.yaml
     # watchdog: no fresh finite handle/wrench for this long -> zero twist, input_stale [s]
     wrench_timeout: 0.05
-    # rate of ee_pose (tip pose); at or above the loop rate: every cycle [Hz]
-    ee_pose_rate: 1000.0
+    # rate of ee_pose (tip pose); at or above the loop rate: every cycle (joint_states
+    # carries every cycle; 250 Hz saves ~5 % of a core here) [Hz]
+    ee_pose_rate: 250.0
     # rate of status (ControllerStatus) [Hz]
     status_rate: 100.0
     # window of the loop statistics in status (rate, p50/p99/max period) [s]

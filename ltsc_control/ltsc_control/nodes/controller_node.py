@@ -121,9 +121,10 @@ class ControllerNodeParams:
         exclusive_minimum=True,
     )
     ee_pose_rate: float = param(
-        1000.0,
+        250.0,
         unit="Hz",
-        description="rate of ee_pose (tip pose); at or above the loop rate: every cycle",
+        description="rate of ee_pose (tip pose); at or above the loop rate: every cycle "
+        "(joint_states carries every cycle; 250 Hz saves ~5 % of a core here)",
         minimum=1.0,
         maximum=10000.0,
     )
