@@ -114,9 +114,9 @@ class FtSensorSimNode(LtscNode):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         names = [info.name for cls in PARAMETER_CLASSES for info in describe(cls)]
-        self._parameters = DataclassParameters(self, PARAMETER_CLASSES, read_only=names)
-        self._params = self._parameters.get(FtSensorSimParams)
-        sensor = self._parameters.get(Mini45Params)
+        self._settings = DataclassParameters(self, PARAMETER_CLASSES, read_only=names)
+        self._params = self._settings.get(FtSensorSimParams)
+        sensor = self._settings.get(Mini45Params)
         self._profile = (
             ForceProfile.load(self._params.profile_file)
             if self._params.input_source == "profile"
@@ -124,7 +124,7 @@ class FtSensorSimNode(LtscNode):
         )
         self._model = Mini45Model(sensor)
         self._filter = MovingMedianFilter.for_rate(
-            sensor.rate_hz, self._parameters.get(MedianFilterParams)
+            sensor.rate_hz, self._settings.get(MedianFilterParams)
         )
         self._period_ns = round(1e9 / sensor.rate_hz)
 
@@ -169,8 +169,6 @@ class FtSensorSimNode(LtscNode):
         self._samples = 0
         self._saturated_samples = 0
         self._publish_buttons()
-        self._forwarder.start()
-        self._loop.start()
         source = self._params.input_source
         if self._profile is not None:
             source += f" {self._params.profile_file} ({self._profile.duration:g} s)"
@@ -182,6 +180,10 @@ class FtSensorSimNode(LtscNode):
     # -- executor side ---------------------------------------------------------------------
 
     def spin(self) -> None:
+        # The threads start here, not in __init__: a Ctrl-C during construction then leaves
+        # no thread behind (run_node calls close() only for a node it got back).
+        self._forwarder.start()
+        self._loop.start()
         executor = MultiThreadedExecutor(num_threads=4, context=self.context)
         executor.add_node(self)
         try:
@@ -399,9 +401,11 @@ class FtSensorSimNode(LtscNode):
 
     def close(self) -> None:
         self._stop.set()
-        self._loop.join(timeout=2.0)
+        if self._loop.is_alive():
+            self._loop.join(timeout=2.0)
         self._forwards.put(None)
-        self._forwarder.join(timeout=self._params.service_timeout + 1.0)
+        if self._forwarder.is_alive():
+            self._forwarder.join(timeout=self._params.service_timeout + 1.0)
         figures = self._statistics.figures()
         print(  # not the ROS logger: its /rosout publisher is gone after a Ctrl-C
             f"[INFO] {self.get_fully_qualified_name()}: published {self._samples} samples; "
