@@ -128,6 +128,40 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # fields 14, 15 of stat(5)
 
 
+def thread_cpu_seconds(pid: int) -> dict[int, tuple[str, float]]:
+    """Per thread of ``pid``: (comm name, utime + stime in s)."""
+    out: dict[int, tuple[str, float]] = {}
+    with contextlib.suppress(OSError):
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                stat = (task / "stat").read_text()
+                fields = stat[stat.rindex(")") + 2 :].split()
+                name = (task / "comm").read_text().strip()
+                out[int(task.name)] = (name, (int(fields[11]) + int(fields[12])) / CLOCK_TICKS)
+    return out
+
+
+class ThreadCpuMeter:
+    """CPU use (% of one core) of every thread of one process over a window."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self._start: dict[int, tuple[str, float]] = {}
+        self._t0 = 0.0
+
+    def begin(self) -> None:
+        self._t0 = time.monotonic()
+        self._start = thread_cpu_seconds(self.pid)
+
+    def end(self) -> dict[int, dict[str, Any]]:
+        elapsed = time.monotonic() - self._t0
+        out: dict[int, dict[str, Any]] = {}
+        for tid, (name, last) in thread_cpu_seconds(self.pid).items():
+            first = self._start.get(tid, (name, 0.0))[1]
+            out[tid] = {"comm": name, "cpu_percent": 100.0 * (last - first) / elapsed}
+        return out
+
+
 class CpuMeter:
     """CPU use (% of one core) of named processes between :meth:`begin` and :meth:`end`."""
 
@@ -192,7 +226,10 @@ class StampRecorder:
         self.dropped = 0
         self.enabled = False
         self.first = threading.Event()
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)  # matches both
+        # Reliable with a deep queue: a period must not look long because this (busy)
+        # process dropped a sample. Needs a reliable publisher (the controller's streams
+        # and the baseline are).
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         callback = self._on_with_info if with_info else self._on
         self.subscription = node.create_subscription(msg_type, topic, callback, qos, raw=True)
 
@@ -284,3 +321,95 @@ class RosSession:
     def close(self) -> None:
         self._rclpy.try_shutdown(context=self.context)
         self._thread.join(timeout=5.0)
+
+
+# ----------------------------------------------------------------------------- profiling
+
+
+#: Frames every sample of a node's thread has: left out of the summaries.
+_BOILERPLATE_FRAMES = frozenset(
+    (
+        "Thread.run",
+        "Thread._bootstrap",
+        "Thread._bootstrap_inner",
+        "_run_module_as_main",
+        "_run_code",
+        "<module>",
+        "main",
+        "_cmd_run",
+        "run_executable",
+        "run_node",
+    )
+)
+
+
+def py_spy_executable() -> str | None:
+    """``py-spy`` next to this interpreter or on PATH, None if not installed."""
+    import shutil
+
+    local = VENV_BIN / "py-spy"
+    return str(local) if local.exists() else shutil.which("py-spy")
+
+
+def py_spy_profile(
+    pid: int, seconds: float, out_dir: Path, *, rate: int = 500, top: int = 25
+) -> dict[str, Any]:
+    """Sample ``pid`` with py-spy (non-blocking: the process is not paused; ``--gil``: only
+    the thread holding the GIL is sampled) and summarise per thread: share of wall time
+    holding the GIL, and the functions with the largest inclusive and self shares (% of
+    wall time). py-spy counts a thread waiting in native code (e.g. an executor in
+    pthread_cond_timedwait) as active, so without --gil its shares overstate CPU use."""
+    spy = py_spy_executable()
+    if spy is None:
+        return {"error": "py-spy not installed (pip install py-spy)"}
+    raw = out_dir / f"py_spy_{pid}.txt"
+    command = [
+        spy,
+        "record",
+        "--pid",
+        str(pid),
+        "--duration",
+        str(round(seconds)),
+        "--rate",
+        str(rate),
+        "--nonblocking",
+        "--threads",
+        "--gil",
+        "--format",
+        "raw",
+        "-o",
+        str(raw),
+    ]
+    completed = subprocess.run(command, capture_output=True, text=True, timeout=seconds + 60)
+    if completed.returncode != 0 or not raw.exists():
+        return {"error": (completed.stderr or completed.stdout).strip()[-500:]}
+    total = rate * round(seconds)
+    threads: dict[str, dict[str, Any]] = {}
+    for line in raw.read_text().splitlines():
+        stack, _, count_text = line.rpartition(" ")
+        if not stack:
+            continue
+        count = int(count_text)
+        frames = stack.split(";")
+        thread = frames[0]
+        names = [frame.split(" (")[0] for frame in frames[1:]]
+        names = [n for n in names if n not in _BOILERPLATE_FRAMES] or names[-1:]
+        entry = threads.setdefault(thread, {"samples": 0, "inclusive": {}, "self": {}})
+        entry["samples"] += count
+        for name in set(names):
+            entry["inclusive"][name] = entry["inclusive"].get(name, 0) + count
+        if names:
+            entry["self"][names[-1]] = entry["self"].get(names[-1], 0) + count
+    summary: dict[str, Any] = {"seconds": seconds, "rate_hz": rate, "threads": {}}
+    for thread, entry in sorted(threads.items(), key=lambda kv: -kv[1]["samples"]):
+
+        def share(counts: dict[str, int]) -> dict[str, float]:
+            ranked = sorted(counts.items(), key=lambda kv: -kv[1])[:top]
+            return {name: round(100.0 * c / total, 2) for name, c in ranked}
+
+        summary["threads"][thread] = {
+            "gil_held_percent_of_wall": round(100.0 * entry["samples"] / total, 2),
+            "inclusive_percent": share(entry["inclusive"]),
+            "self_percent": share(entry["self"]),
+        }
+    return summary

@@ -6,7 +6,9 @@ Phases, one after the other in the same run (fresh ROS domain, discovery on this
    nothing but one JointState publish per millisecond from a dedicated thread sleeping to
    absolute deadlines: the controller's threading approach without its work);
 2. the full graph, ``ltsc launch`` (ftsensor_sim, controller, state, gui_bridge; GUI on a
-   free port), ``--duration`` seconds once the controller publishes;
+   free port) with the scripted operator of ``paper_demo.yaml`` as the handle input (naive
+   push, null space, record, learned: every law runs), ``--duration`` seconds after a
+   warm-up of 2000 controller cycles;
 3. baseline, second half (so the baseline brackets the graph run in time);
 4. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
 
@@ -40,10 +42,12 @@ import benchlib
 import numpy as np
 from benchgraph import Child, CpuMeter, RosSession, StampRecorder
 from benchlib import Report, Target, print_table, print_targets
+from ltsc_control.resources import resource_path
 
 NAMESPACE = "ltsc_bench"
 GRAPH_NODES = ("ftsensor_sim", "controller", "state", "gui_bridge")
-START_TIMEOUT = 90.0
+START_TIMEOUT = 90.0  # s: first start of four interpreters on a busy 2-core machine
+WARM_UP_CYCLES = 2000
 #: The controller node's defaults (controller.yaml): SCHED_FIFO 10 for the loop thread,
 #: GIL switch interval 0.2 ms, catch-up after up to 20 late periods.
 BASELINE_LIKE_CONTROLLER = (
@@ -53,7 +57,7 @@ BASELINE_LIKE_CONTROLLER = (
     "0.0002",
     "--max-lag",
     "20",
-)  # s: first start of four interpreters on a busy 2-core machine
+)
 
 
 def _params_file(directory: Path) -> Path:
@@ -74,11 +78,13 @@ class StatusLog:
         self.rows: list[dict[str, float]] = []
         self.enabled = False
         self.received_any = False
+        self.cycles = 0
         qos = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.subscription = node.create_subscription(ControllerStatus, topic, self._on, qos)
 
     def _on(self, msg: Any) -> None:
         self.received_any = True
+        self.cycles = int(msg.cycles)
         if not self.enabled:
             return
         self.rows.append(
@@ -167,6 +173,7 @@ def run_baseline(
             str(benchlib.BENCH_DIR / "baseline_publisher.py"),
             "--mode",
             mode,
+            *BASELINE_LIKE_CONTROLLER,
             "--stats-out",
             str(stats_path),
             "--ros-args",
@@ -190,6 +197,7 @@ def run_baseline(
         own = {"scheduling": data["scheduling"]}
         if own_periods.size:
             own.update(
+                rate_hz=1e3 * own_periods.size / float(own_periods.sum()),
                 period_p50_ms=float(np.median(own_periods)),
                 period_p99_ms=float(np.percentile(own_periods, 99)),
                 period_max_ms=float(own_periods.max()),
@@ -216,7 +224,9 @@ def graph_pids(launcher: Child) -> dict[str, int]:
     return pids
 
 
-def run_graph(session: RosSession, seconds: float, log_dir: Path) -> dict[str, Any]:
+def run_graph(
+    session: RosSession, seconds: float, log_dir: Path, spy_seconds: float
+) -> dict[str, Any]:
     from sensor_msgs.msg import JointState
 
     recorder = StampRecorder(
@@ -235,23 +245,49 @@ def run_graph(session: RosSession, seconds: float, log_dir: Path) -> dict[str, A
         NAMESPACE,
         "--params",
         str(_params_file(log_dir)),
+        "--input-source",
+        "profile",
+        "--profile",
+        str(resource_path("ltsc_ftsensor_sim", "config/profiles/paper_demo.yaml")),
     ]
     launcher = benchgraph.start("ltsc_launch", argv, log_dir, benchgraph.child_environment())
     try:
         if not recorder.first.wait(START_TIMEOUT):
             raise RuntimeError(f"graph: no joint_states:\n{launcher.log_tail()}")
-        benchgraph.wait_for(lambda: status.received_any, START_TIMEOUT, "controller status")
+        # Warm-up: two statistics windows (2 × 1 s) after start, so the controller's own
+        # figures no longer cover its start-up.
+        benchgraph.wait_for(
+            lambda: status.cycles >= WARM_UP_CYCLES, START_TIMEOUT, "2000 controller cycles"
+        )
         pids = graph_pids(launcher)
         missing = [n for n in GRAPH_NODES if n not in pids]
         pids["bench (this process)"] = os.getpid()
         status.enabled = True
+        threads = benchgraph.ThreadCpuMeter(pids.get("controller", 0))
+        threads.begin()
         figures, load = measure(recorder, seconds, CpuMeter(pids), [launcher])
         status.enabled = False
+        controller_threads = threads.end()
+        # After the measured window (py-spy's sampling costs CPU): where the controller's
+        # threads spend their time.
+        spy: dict[str, Any] = {}
+        if spy_seconds > 0 and "controller" in pids:
+            spy = benchgraph.py_spy_profile(pids["controller"], spy_seconds, log_dir)
     finally:
         code = benchgraph.stop(launcher, timeout=20.0)
         session.node.destroy_subscription(recorder.subscription)
         session.node.destroy_subscription(status.subscription)
     figures["status"] = status.summary()
+    figures["py_spy_controller"] = spy
+    names = {}  # tid → Python thread name, from py-spy's "thread (tid): name" keys
+    for key in spy.get("threads", {}):
+        tid, _, name = key.removeprefix("thread (").partition("): ")
+        names[tid] = name
+    figures["controller_threads_cpu_percent"] = {
+        f"{tid} {names.get(str(tid), info['comm'])}": round(info["cpu_percent"], 2)
+        for tid, info in sorted(controller_threads.items(), key=lambda kv: -kv[1]["cpu_percent"])
+        if info["cpu_percent"] > 0.05
+    }
     figures["cpu_percent"] = load
     figures["nodes_not_found"] = missing
     figures["launcher_exit_code"] = code
@@ -277,9 +313,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="short smoke run (5 s phases)")
     parser.add_argument("--duration", type=float, help="graph phase, s (default 60, quick 5)")
     parser.add_argument("--domain-id", type=int, help="ROS domain (default: a random one)")
+    parser.add_argument(
+        "--py-spy",
+        type=float,
+        metavar="S",
+        help="py-spy the controller for S s after the measured window (default 10, quick 0)",
+    )
     parser.add_argument("--results-dir", help="where to write loop_timing.json")
     args = parser.parse_args(argv)
     seconds = args.duration or (5.0 if args.quick else 60.0)
+    spy_seconds = args.py_spy if args.py_spy is not None else (0.0 if args.quick else 10.0)
     domain = benchgraph.choose_domain_id(args.domain_id)
     print(f"ROS_DOMAIN_ID={domain}, graph phase {seconds:g} s, baseline 2 × {seconds / 2:g} s")
 
@@ -291,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
             base_a = run_baseline(session, "thread", seconds / 2, log_dir, "thread_a")
             print("baseline (thread), first half done")
             try:
-                graph = run_graph(session, seconds, log_dir)
+                graph = run_graph(session, seconds, log_dir, spy_seconds)
             except (RuntimeError, TimeoutError) as exc:
                 graph = {"error": str(exc)}
                 print(f"graph phase failed: {exc}")
@@ -336,6 +379,18 @@ def main(argv: list[str] | None = None) -> int:
         )
     if "status" in graph:
         print(f"controller's own status: {graph['status']}")
+    if "controller_threads_cpu_percent" in graph:
+        print(
+            "controller threads, CPU % of one core (/proc): "
+            + ", ".join(f"{k}: {v:.1f}" for k, v in graph["controller_threads_cpu_percent"].items())
+        )
+    for thread, info in graph.get("py_spy_controller", {}).get("threads", {}).items():
+        top = list(info["inclusive_percent"].items())[:16]
+        print(
+            f"py-spy --gil controller {thread}: holds the GIL "
+            f"{info['gil_held_percent_of_wall']:.1f} % of wall; inclusive: "
+            + ", ".join(f"{k} {v:.1f}" for k, v in top)
+        )
 
     report.figures = {
         "seconds": seconds,
@@ -351,7 +406,9 @@ def main(argv: list[str] | None = None) -> int:
     }
     h = graph.get("header_stamp", {})
     nan = float("nan")
-    rate = h.get("rate_hz", nan)
+    # Rate: the controller's own cycle count over its status stamps (exact, and immune to
+    # a sample this process might miss); the header-stamp rate is printed alongside.
+    rate = graph.get("status", {}).get("rate_from_cycles_hz", nan)
     p99 = h.get("period_p99_ms", nan)
     report.targets = [
         Target(
@@ -359,7 +416,8 @@ def main(argv: list[str] | None = None) -> int:
             abs(rate - 1000.0) / 10.0,
             0.1,
             "%",
-            note=f"{rate:.2f} Hz",
+            note=f"{rate:.3f} Hz from status cycles; "
+            f"{h.get('rate_hz', nan):.3f} Hz from joint_states stamps",
         ),
         Target(
             "controller period p99 / baseline p99",
