@@ -13,8 +13,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 
@@ -58,7 +56,6 @@ def test_step_cost_quick(tmp_path: Path) -> None:
 
 
 def test_filter_cost_quick(tmp_path: Path) -> None:
-    pytest.importorskip("ltsc_ftsensor_sim.sensor.median_filter")
     data = _run("filter_cost.py", tmp_path)
     cases = data["figures"]["cases"]
     for name in (
