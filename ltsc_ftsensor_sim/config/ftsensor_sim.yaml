@@ -25,6 +25,9 @@
     # after a late wake-up the loop publishes the missed samples (keeping the sample clock) up to
     # this many; beyond, it skips them and counts the skip [samples]
     max_catch_up: 100
+    # SCHED_FIFO priority of the sensor loop thread (the controller's loop has the same default);
+    # 0: normal scheduling. If the system refuses it the node warns and carries on
+    realtime_priority: 10
     # --- Mini45Params
     # ATI Mini45 calibration: sets the range and resolution
     calibration: "SI-145-5"

@@ -25,7 +25,8 @@ Interface (names relative; ``ltsc launch`` puts them under ``/ltsc``):
   events are forwarded like presses and its mode events call ``controller/set_mode``, at
   their times.
 
-Threads: the **sensor loop** (own thread) sleeps to absolute deadlines (``DeadlineClock``)
+Threads: the **sensor loop** (own thread, SCHED_FIFO ``realtime_priority`` when the system
+allows it) sleeps to absolute deadlines (``DeadlineClock``)
 and runs the pure sensor layer (``Mini45Model``, ``MovingMedianFilter``, ``ForceProfile``)
 once per sample; the **executor** (MultiThreadedExecutor) handles the subscription, the
 services and the replies of the controller's services; the **forwarder** (own thread) makes
@@ -49,7 +50,7 @@ from geometry_msgs.msg import WrenchStamped
 from ltsc_control.conversions import time_from_ns, wrench_from_msg, wrench_to_msg
 from ltsc_control.core.params import describe
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
-from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics
+from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.qos import (
@@ -332,6 +333,9 @@ class FtSensorSimNode(LtscNode):
             self._stop.set()
 
     def _run_sensor(self) -> None:
+        refused = request_realtime(self._params.realtime_priority)
+        if refused:
+            self.get_logger().warning(f"{refused}; running with normal scheduling")
         period_ns = self._period_ns
         period = period_ns * 1e-9
         frame = self._params.frame_id

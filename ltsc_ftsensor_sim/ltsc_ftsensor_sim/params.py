@@ -74,6 +74,16 @@ class FtSensorSimParams:
         maximum=10000,
     )
 
+    realtime_priority: int = param(
+        10,
+        unit="",
+        description="SCHED_FIFO priority of the sensor loop thread (the controller's loop "
+        "has the same default); 0: normal scheduling. If the system refuses it the node "
+        "warns and carries on",
+        minimum=0,
+        maximum=99,
+    )
+
     def __post_init__(self) -> None:
         validate_fields(self)
         if self.input_source == "profile" and not self.profile_file:
