@@ -5,6 +5,9 @@
     ltsc run <package> <executable> [args…]
     ltsc bag record -o DIR [topics…] [--storage mcap|sqlite3] [--namespace NS] [--duration S]
     ltsc bag play DIR [--rate R] [--loop] [--topics T…] [--namespace NS]
+    ltsc bag info DIR
+    ltsc demo [--duration S] [--no-gui] [--namespace NS]
+    ltsc params dump [NODE…]
 
 Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
 uses to start every node) costs no more than the node itself.
@@ -13,6 +16,7 @@ uses to start every node) costs no more than the node itself.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -73,6 +77,18 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
     from ltsc_control.cli.bag import info
 
     return info(args.bag)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.demo import run_demo
+
+    return run_demo(duration=args.duration, gui=not args.no_gui, namespace=args.namespace)
+
+
+def _cmd_params_dump(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.params_dump import dump
+
+    return dump(args.nodes)
 
 
 def _positive(text: str) -> float:
@@ -180,6 +196,17 @@ def build_parser() -> argparse.ArgumentParser:
     inf.add_argument("bag", metavar="DIR")
     inf.set_defaults(handler=_cmd_bag_info)
 
+    demo = commands.add_parser("demo", help="the paper scenario with a scripted operator")
+    demo.add_argument("--duration", type=_positive, metavar="S", help="stop after S seconds")
+    demo.add_argument("--no-gui", action="store_true", help="do not start the browser GUI")
+    demo.add_argument("--namespace", default="ltsc", metavar="NS", help="default: ltsc")
+    demo.set_defaults(handler=_cmd_demo)
+
+    params = commands.add_parser("params", help="parameters of the nodes")
+    params_commands = params.add_subparsers(dest="params_command", required=True, metavar="COMMAND")
+    pdump = params_commands.add_parser("dump", help="every parameter with default, unit, meaning")
+    pdump.add_argument("nodes", nargs="*", help="only these nodes (default: all)")
+    pdump.set_defaults(handler=_cmd_params_dump)
     return parser
 
 
@@ -188,6 +215,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         result: int = args.handler(args)
+    except BrokenPipeError:  # output piped into e.g. head: not an error of ours
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
+        return 0
     except CliError as exc:
         name = " ".join(part for part in (args.command, getattr(args, "bag_command", None)) if part)
         print(f"ltsc {name}: error: {exc}", file=sys.stderr)
