@@ -4,89 +4,26 @@ with a message naming it, and ``ltsc run`` starts one node like ``ros2 run``."""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import re
 import signal
-import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from ros_graph import ROOT, VENV_BIN, wait_until
+from ltsc_cli import STARTUP, Commands, gone
+from ros_graph import ROOT, wait_until
 
 pytestmark = pytest.mark.ros
 
-STARTUP = 60.0  # s: generous, the machine is shared
-STOP = 30.0  # s
-
-
-class Launch:
-    """One ``ltsc ...`` process with its output in a file; killed (whole group) at the end."""
-
-    def __init__(self, args: list[str], env: dict[str, str], log: Path) -> None:
-        self.log = log
-        self.started = time.monotonic()
-        with log.open("wb") as out:
-            self.process = subprocess.Popen(
-                [str(VENV_BIN / "ltsc"), *args],
-                env=env,
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-
-    def output(self) -> str:
-        return self.log.read_text(errors="replace")
-
-    def pids(self) -> dict[str, int]:
-        """Node name -> pid, from the launcher's 'started ...' line."""
-        found = wait_until(
-            lambda: re.search(r"ltsc launch: started (.*)", self.output()), STARTUP, "started"
-        )
-        return {name: int(pid) for name, pid in re.findall(r"(\w+) \(pid (\d+)\)", found[1])}
-
-    def signal(self, sig: int) -> None:
-        self.process.send_signal(sig)
-
-    def wait(self, timeout: float = STOP) -> int:
-        return self.process.wait(timeout=timeout)
-
-    def kill(self) -> None:
-        if self.process.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.process.pid, signal.SIGKILL)
-            self.process.wait(timeout=10)
-
-
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    # A zombie still answers kill(0): it has exited, it just was not reaped yet.
-    with contextlib.suppress(OSError):
-        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] == "Z"
-    return True
-
 
 @pytest.fixture()
-def run(ros_graph: Any, tmp_path: Path) -> Iterator[Any]:
+def run(ros_graph: Any, tmp_path: Path) -> Iterator[Commands]:
     env = dict(ros_graph.env, XDG_STATE_HOME=str(tmp_path / "state"))  # state node's library
-    started: list[Launch] = []
-
-    def start(*args: str) -> Launch:
-        launch = Launch(list(args), env, tmp_path / f"ltsc-{len(started)}.log")
-        started.append(launch)
-        return launch
-
-    yield start
-    for launch in started:
-        launch.kill()
-        if ros_graph.failed:
-            print(f"----- ltsc {launch.process.args[1:]} -----\n{launch.output()[-20000:]}")
+    commands = Commands(env, tmp_path)
+    yield commands
+    commands.close(failed=ros_graph.failed)
 
 
 def _parameter(client: Any, node: str, name: str) -> Any:
@@ -145,7 +82,7 @@ def test_launch_starts_the_graph_in_its_namespace_and_ctrl_c_stops_every_node(
 
     launch.signal(signal.SIGINT)
     assert launch.wait() == 0, launch.output()
-    assert all(_gone(pid) for pid in pids.values())
+    assert all(gone(pid) for pid in pids.values())
     assert "SIGINT received: stopping all nodes" in launch.output()
     assert "exited unexpectedly" not in launch.output()
 
@@ -164,7 +101,7 @@ def test_a_node_that_dies_stops_the_others_with_a_message_naming_it(
         f"node 'state' (ltsc_control state_node, pid {pids['state']}) exited unexpectedly "
         "with signal SIGKILL; stopping the other nodes" in launch.output()
     )
-    assert _gone(pids["ftsensor_sim"])
+    assert gone(pids["ftsensor_sim"])
 
 
 def test_a_node_that_cannot_start_stops_the_launch(
@@ -187,7 +124,7 @@ def test_a_node_that_cannot_start_stops_the_launch(
     assert "ftsensor_sim: cannot start: input_source: must be one of" in output
     assert "node 'ftsensor_sim' (ltsc_ftsensor_sim ftsensor_sim_node" in output
     assert "exited unexpectedly with exit code 2" in output
-    assert _gone(pids["state"])
+    assert gone(pids["state"])
 
 
 def test_launch_refuses_bad_options_before_starting_anything(ros_graph: Any, run: Any) -> None:
