@@ -297,12 +297,13 @@ def main(argv: list[str] | None = None) -> int:
     }
     report.targets = [
         Target(
-            "offline replay speed",
+            "offline replay speed (wall time)",
             speed,
             50.0,
             "× real time",
             op=">=",
-            note=f"{per_sample_us:.1f} µs per sample",
+            note=f"{per_sample_us:.1f} µs per sample; {speed_cpu:.1f}× on the replay "
+            "thread's CPU time",
         )
     ]
     print_targets(report.targets)

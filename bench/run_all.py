@@ -24,6 +24,21 @@ from benchlib import print_table
 BENCHMARKS = ("step_cost", "filter_cost", "offline_replay", "loop_timing", "latency")
 
 
+def summary_markdown(machine: dict[str, Any], rows: list[list[str]]) -> str:
+    """The summary as a Markdown table (for bench/README.md), with the machine."""
+    lines = [
+        f"Machine: {machine['cpu_model']}, {machine['cpu_count']} cores, "
+        f"{machine['platform']}, Python {machine['python']}, numpy {machine['numpy']}, "
+        f"pinocchio {machine['pinocchio']}, pin-pink {machine['pin_pink']}; "
+        f"{machine['date_utc']}; load average at start {machine['load_average_1_5_15']}.",
+        "",
+        "| benchmark | target | measured | limit | verdict |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="every benchmark's short run")
@@ -92,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
     }
     benchlib.RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    markdown = summary_markdown(machine, rows)
+    (benchlib.RESULTS_DIR / "summary.md").write_text(markdown)
     out = benchlib.RESULTS_DIR / "latest.json"
     out.write_text(json.dumps(latest, indent=2) + "\n")
     print(f"wrote {out.relative_to(benchlib.ROOT)}")
