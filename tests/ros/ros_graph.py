@@ -243,6 +243,9 @@ class RosClient:
         import rclpy
         from rclpy.experimental import EventsExecutor
 
+        # The wrench streamer thread must get the GIL back quickly from the thread spinning
+        # 1 kHz subscriptions (Python's default switch interval is 5 ms).
+        sys.setswitchinterval(0.0005)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("test_client", namespace=namespace, context=self.context)

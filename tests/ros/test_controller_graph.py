@@ -60,10 +60,12 @@ class Session:
 
         self.graph = graph
         c = graph.client
+        # Deep reader queues: a test process starved for a moment (2 shared cores) must not
+        # lose samples that DDS already delivered.
         self.client = c
-        self.status = c.subscribe(ControllerStatus, "status")
-        self.joints = c.subscribe(JointState, "joint_states", 2000, convert=_joints)  # 2 s deep
-        self.poses = c.subscribe(PoseStamped, "ee_pose", 100, convert=_pose)
+        self.status = c.subscribe(ControllerStatus, "status", 1000)
+        self.joints = c.subscribe(JointState, "joint_states", 5000, convert=_joints)
+        self.poses = c.subscribe(PoseStamped, "ee_pose", 2000, convert=_pose)
         latched = QoSProfile(
             depth=1,
             reliability=ReliabilityPolicy.RELIABLE,
@@ -138,6 +140,14 @@ class Session:
         """Stream a wrench and wait until the controller uses it (input no longer stale)."""
         self.wrench.set(*wrench)
         self.wait_status(lambda s: not s.input_stale, "fresh wrench in status")
+
+    def collect_moving(self, duration: float) -> tuple[list[Any], str]:
+        """ee_pose samples over ``duration`` s, and how often the input was stale meanwhile."""
+        self.status.start_buffer()
+        samples = self.collect(self.poses, duration)
+        statuses = [m for _, m in self.status.take_buffer()]
+        stale = sum(m.input_stale for m in statuses)
+        return samples, f"input stale in {stale} of {len(statuses)} status messages"
 
     def wait_still(self, timeout: float = 3.0) -> None:
         """Wait until the tip and joints stop moving (after a pause or in NAIVE, no force)."""
@@ -260,10 +270,10 @@ def test_status_rate_and_loop_figures(session: Session) -> None:
 
 def test_naive_push_moves_tip_along_x_at_cp_times_force(fresh: Session) -> None:
     fresh.push(10.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    samples = fresh.collect(fresh.poses, 1.0)
+    samples, stale = fresh.collect_moving(1.0)
     fresh.wrench.pause()
     v = _velocity(samples)
-    assert v[0] == pytest.approx(C_P * 10.0, rel=0.05), f"tip velocity {v} m/s"
+    assert v[0] == pytest.approx(C_P * 10.0, rel=0.05), f"tip velocity {v} m/s; {stale}"
     assert _distance(samples) > 0.8 * C_P * 10.0 * 1.0, "the tip stood still too long"
     assert abs(v[1]) < 0.02 * v[0] and abs(v[2]) < 0.02 * v[0], f"tip velocity {v} m/s"
     turned = _quat_angle(samples[0][2], samples[-1][2])
@@ -272,10 +282,10 @@ def test_naive_push_moves_tip_along_x_at_cp_times_force(fresh: Session) -> None:
 
 def test_naive_push_above_saturation_moves_at_max_linear_speed(fresh: Session) -> None:
     fresh.push(60.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # c_p · 60 N = 84 mm/s > 35 mm/s
-    samples = fresh.collect(fresh.poses, 1.0)
+    samples, stale = fresh.collect_moving(1.0)
     fresh.wrench.pause()
     v = _velocity(samples)
-    assert float(np.linalg.norm(v)) == pytest.approx(V_MAX, rel=0.05), f"tip velocity {v}"
+    assert float(np.linalg.norm(v)) == pytest.approx(V_MAX, rel=0.05), f"tip velocity {v}; {stale}"
     assert v[0] == pytest.approx(V_MAX, rel=0.05)
     assert _distance(samples) > 0.8 * V_MAX * 1.0, "the tip stood still too long"
 
@@ -403,8 +413,10 @@ def test_non_finite_wrenches_are_dropped_and_counted(fresh: Session) -> None:
         fresh.wrench.publish_once(*wrench)
         sent += 1
         commands.wait_next(1.0, "joint_command")
+    # handle/wrench is best effort, keep last 5 (a late sample is useless): on a starved
+    # machine some may be dropped before the controller sees them, so not all are counted.
     status = fresh.wait_status(
-        lambda s: s.rejected_wrenches - rejected0 >= 0.9 * sent, "the rejected wrenches counted"
+        lambda s: s.rejected_wrenches - rejected0 >= 0.5 * sent, "the rejected wrenches counted"
     )
     assert status.rejected_wrenches - rejected0 <= sent
     assert status.input_stale  # nothing usable arrived

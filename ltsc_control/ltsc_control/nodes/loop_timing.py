@@ -115,17 +115,18 @@ class DeadlineClock:
         self.period_ns = int(period_ns)
 
 
-def request_realtime(priority: int) -> str | None:
-    """Ask for SCHED_FIFO at ``priority`` for the calling thread; the reason if refused.
+def request_realtime(priority: int, thread_id: int = 0) -> str | None:
+    """Ask for SCHED_FIFO at ``priority`` for one thread (0: the calling one); the reason if
+    refused, None if granted or ``priority`` <= 0.
 
-    Linux applies ``sched_setscheduler(0, ...)`` to the calling thread only.
+    Linux applies ``sched_setscheduler(tid, ...)`` to that thread only.
     """
     if priority <= 0:
         return None
     if not hasattr(os, "sched_setscheduler"):
         return "SCHED_FIFO is not available on this platform"
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        os.sched_setscheduler(thread_id, os.SCHED_FIFO, os.sched_param(priority))
     except (OSError, ValueError) as exc:  # EPERM without CAP_SYS_NICE / rtprio limit
         return f"SCHED_FIFO priority {priority} refused ({exc})"
     return None
