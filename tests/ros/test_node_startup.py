@@ -124,13 +124,26 @@ def test_corrupt_library_is_kept_aside_and_a_failed_load_changes_nothing(
 
 
 def test_record_pose_without_a_state_node_fails_at_once(ros_graph: RosGraph) -> None:
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
     from ltsc_msgs.msg import ControllerStatus
     from ltsc_msgs.srv import RecordPose
 
-    ros_graph.add("controller", "controller_node", params={"scenario_file": ""}).start()
+    ros_graph.add(
+        "controller",
+        "controller_node",
+        params={"scenario_file": "", "publish_robot_description": True},
+    ).start()
     status = ros_graph.client.subscribe(ControllerStatus, "status")
+    latched = QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
+    description = ros_graph.client.subscribe(String, "robot_description", latched)
     wait_until(lambda: status.latest is not None, 30.0, "the controller's status")
     assert status.latest.scenario == ""
+    wait_until(lambda: description.latest is not None, 10.0, "the latched robot_description")
+    assert "endoscope_tip" in description.latest.data
     started = time.monotonic()
     reply = ros_graph.client.call(RecordPose, "controller/record_pose")
     assert time.monotonic() - started < 1.0
