@@ -7,6 +7,10 @@ Two ways, as the controller could do it:
   it), optionally SCHED_FIFO and a shorter GIL switch interval; the main thread only waits
   for the stop signal. This mirrors the controller node's loop without its work.
 - ``--mode timer``: an rclpy timer at 1 ms on a SingleThreadedExecutor (for reference).
+- ``--mode echo``: the latency baseline: the thread loop publishes ``joint_command`` with
+  velocity = 1e-3 · the latest ``handle/wrench`` force x, received by an EventsExecutor
+  in the main thread (as the controller node does), so it has the controller's plumbing
+  without its control work.
 
 Each cycle stamps ``header.stamp`` with the node clock and publishes a 7-joint JointState
 on ``joint_states`` (relative name: namespace with ``--ros-args -r __ns:=/x``). The loop's
@@ -49,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     args_in = sys.argv if argv is None else argv
     non_ros = rclpy.utilities.remove_ros_args(args_in)[1:]
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--mode", choices=("thread", "timer"), default="thread")
+    parser.add_argument("--mode", choices=("thread", "timer", "echo"), default="thread")
     parser.add_argument("--rate", type=float, default=1000.0, help="Hz")
     parser.add_argument("--qos-depth", type=int, default=10)
     parser.add_argument("--fifo-priority", type=int, default=0, help="0: SCHED_OTHER")
@@ -62,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.setswitchinterval(args.switch_interval)
     rclpy.init(args=args_in)
     node = rclpy.create_node("baseline_publisher")
-    publisher = node.create_publisher(JointState, "joint_states", QoSProfile(depth=args.qos_depth))
+    topic = "joint_command" if args.mode == "echo" else "joint_states"
+    publisher = node.create_publisher(JointState, topic, QoSProfile(depth=args.qos_depth))
     message = JointState()
     message.name = JOINT_NAMES
     message.position = [0.0] * 7
@@ -73,8 +78,20 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     scheduling = "SCHED_OTHER"
 
+    latest_force = [0.0]
+    if args.mode == "echo":  # the latency baseline: the controller's plumbing, no control
+        from geometry_msgs.msg import WrenchStamped
+        from rclpy.qos import qos_profile_sensor_data
+
+        def on_wrench(msg: Any) -> None:
+            latest_force[0] = msg.wrench.force.x
+
+        node.create_subscription(WrenchStamped, "handle/wrench", on_wrench, qos_profile_sensor_data)
+
     def cycle() -> None:
         cycle_starts.append(time.perf_counter_ns())
+        if args.mode == "echo":
+            message.velocity = [1e-3 * latest_force[0]] + [0.0] * 6
         message.header.stamp = clock.now().to_msg()
         publisher.publish(message)
 
@@ -106,6 +123,16 @@ def main(argv: list[str] | None = None) -> int:
             worker.start()
             while not stop.wait(0.2):  # nothing to spin: the process only publishes
                 pass
+            worker.join(timeout=2.0)
+        elif args.mode == "echo":  # as the controller node: EventsExecutor.spin_once loop
+            from rclpy.experimental import EventsExecutor
+
+            worker = threading.Thread(target=loop, name="publish_loop", daemon=True)
+            worker.start()
+            events: Any = EventsExecutor()
+            events.add_node(node)
+            while not stop.is_set():
+                events.spin_once(timeout_sec=0.1)
             worker.join(timeout=2.0)
         else:
             node.create_timer(1.0 / args.rate, cycle)

@@ -204,57 +204,123 @@ def header_stamp_ns(cdr: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-class StampRecorder:
-    """Raw subscription to a Header-first topic. For every message it keeps, in
-    preallocated arrays (all ns, CLOCK_REALTIME = the ROS system clock):
-    ``stamp`` (header.stamp, set by the publisher) and, ``with_info`` (needs the
-    SingleThreadedExecutor: the EventsExecutor of these wheels fails on message-info
-    callbacks), ``source`` (DDS write time at the publisher) and ``received`` (DDS
-    reception in this process, before the executor); without it ``received`` is the
-    time the callback ran and ``source`` is 0."""
+def joint_state_velocity(cdr: bytes) -> npt.NDArray[np.float64]:
+    """``velocity`` of a serialised sensor_msgs/JointState (little-endian CDR), no copy."""
+    body = memoryview(cdr)[4:]  # alignment is relative to the end of the encapsulation
+    (length,) = struct.unpack_from("<I", body, 8)  # header.frame_id, after the stamp
+    offset = 12 + length
+    offset = (offset + 3) & ~3
+    (names,) = struct.unpack_from("<I", body, offset)
+    offset += 4
+    for _ in range(names):
+        offset = (offset + 3) & ~3
+        (length,) = struct.unpack_from("<I", body, offset)
+        offset += 4 + length
+    for field in range(2):  # position, then velocity
+        offset = (offset + 3) & ~3
+        (count,) = struct.unpack_from("<I", body, offset)
+        offset += 4
+        if count:
+            offset = (offset + 7) & ~7
+        if field == 1:
+            return np.frombuffer(body, dtype="<f8", count=count, offset=offset)
+        offset += 8 * count
+    raise AssertionError("unreachable")
+
+
+OnMessage = Callable[[bytes, Mapping[str, Any]], None]
+
+
+class PolledTopic:
+    """A raw subscription on a node that no executor spins, drained by its own thread
+    every ``poll_s``. ``on_message(cdr, info)`` gets the rmw message info: its
+    ``received_timestamp`` (DDS reception in this process, CLOCK_REALTIME ns) does not
+    depend on when the thread takes the message, so a slow or busy benchmark process
+    does not add to the times it measures; ``publication_sequence_number`` shows drops.
+    Reliable, deep queue by default: no sample is lost to a busy reader."""
 
     def __init__(
-        self, node: Any, msg_type: Any, topic: str, capacity: int, *, with_info: bool
+        self,
+        node: Any,
+        msg_type: Any,
+        topic: str,
+        on_message: OnMessage,
+        *,
+        poll_s: float = 0.001,
+        qos: Any = None,
     ) -> None:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-        self.with_info = with_info
+        self._node = node
+        self._msg_type = msg_type
+        self._on_message = on_message
+        self._poll_s = poll_s
+        profile = (
+            qos
+            if qos is not None
+            else QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        self.subscription = node.create_subscription(
+            msg_type, topic, lambda _m: None, profile, raw=True
+        )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"poll {topic}", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        handle = self.subscription.handle
+        while not self._stop.wait(self._poll_s):
+            while True:
+                try:
+                    with handle:
+                        taken = handle.take_message(self._msg_type, True)
+                except Exception:  # the context went away: stop quietly
+                    return
+                if taken is None:
+                    break
+                self._on_message(taken[0], taken[1])
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._node.destroy_subscription(self.subscription)
+
+
+class StampRecorder:
+    """Every message of a Header-first topic while ``enabled``, in preallocated arrays
+    (ns, CLOCK_REALTIME = the ROS system clock): ``stamp`` (header.stamp, set by the
+    publisher), ``source`` (DDS write time at the publisher), ``received`` (DDS reception
+    here) and ``sequence`` (the publisher's sequence number: gaps are samples not
+    received)."""
+
+    def __init__(self, node: Any, msg_type: Any, topic: str, capacity: int) -> None:
         self.stamp = np.zeros(capacity, dtype=np.int64)
         self.source = np.zeros(capacity, dtype=np.int64)
         self.received = np.zeros(capacity, dtype=np.int64)
+        self.sequence = np.zeros(capacity, dtype=np.int64)
         self.count = 0
-        self.dropped = 0
+        self.overflow = 0
         self.enabled = False
         self.first = threading.Event()
-        # Reliable with a deep queue: a period must not look long because this (busy)
-        # process dropped a sample. Needs a reliable publisher (the controller's streams
-        # and the baseline are).
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        callback = self._on_with_info if with_info else self._on
-        self.subscription = node.create_subscription(msg_type, topic, callback, qos, raw=True)
+        self.topic = PolledTopic(node, msg_type, topic, self._store)
 
-    def _on_with_info(self, data: bytes, info: Mapping[str, int]) -> None:
-        self._store(data, info["source_timestamp"], info["received_timestamp"])
-
-    def _on(self, data: bytes) -> None:
-        self._store(data, 0, time.time_ns())
-
-    def _store(self, data: bytes, source: int, received: int) -> None:
+    def _store(self, data: bytes, info: Mapping[str, Any]) -> None:
         self.first.set()
         if not self.enabled:
             return
         i = self.count
         if i >= self.stamp.size:
-            self.dropped += 1
+            self.overflow += 1
             return
         self.stamp[i] = header_stamp_ns(data)
-        self.source[i] = source
-        self.received[i] = received
+        self.source[i] = info["source_timestamp"]
+        self.received[i] = info["received_timestamp"]
+        self.sequence[i] = info.get("publication_sequence_number") or 0
         self.count = i + 1
 
     def reset(self) -> None:
         self.count = 0
-        self.dropped = 0
+        self.overflow = 0
 
     def arrays(self) -> dict[str, npt.NDArray[np.int64]]:
         n = self.count
@@ -262,7 +328,18 @@ class StampRecorder:
             "stamp": self.stamp[:n].copy(),
             "source": self.source[:n].copy(),
             "received": self.received[:n].copy(),
+            "sequence": self.sequence[:n].copy(),
         }
+
+    def missed(self) -> int:
+        """Samples published but not received while enabled (from sequence gaps)."""
+        seq = self.sequence[: self.count]
+        if seq.size < 2 or not seq.any():
+            return 0
+        return int(seq[-1] - seq[0] + 1 - seq.size)
+
+    def close(self) -> None:
+        self.topic.close()
 
 
 def period_figures(times_ns: npt.NDArray[np.int64], overrun_ms: float = 1.5) -> dict[str, Any]:
@@ -290,7 +367,8 @@ def period_figures(times_ns: npt.NDArray[np.int64], overrun_ms: float = 1.5) -> 
 
 
 class RosSession:
-    """rclpy context + node + an executor spinning in a background thread."""
+    """rclpy context; ``node`` spun by an executor in a background thread, ``poll_node``
+    for :class:`PolledTopic` subscriptions (never spun)."""
 
     def __init__(self, name: str, *, events_executor: bool = True) -> None:
         import rclpy
@@ -308,6 +386,8 @@ class RosSession:
 
             self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        # Polled subscriptions live on a node no executor spins (see PolledTopic).
+        self.poll_node = rclpy.create_node(f"{name}_poll", context=self.context)
         self._thread = threading.Thread(target=self._spin, name="bench_spin", daemon=True)
         self._thread.start()
 

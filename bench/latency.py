@@ -4,14 +4,19 @@ The controller node runs alone (``ltsc launch --only controller``, fresh ROS dom
 mode, no records), so this process is the only handle: a thread publishes WrenchStamped
 at 1 kHz (like the sensor node, sleeping to absolute deadlines), zero most of the time.
 A trial switches it to a push (5 N) and notes the time just before the first push message
-is published; the latency is the time from there to the arrival, in this process, of the
-first joint_command whose velocity (or position step) is not zero. Then the wrench goes
+is published; the latency is the time from there to the DDS reception, in this process
+(rmw ``received_timestamp``, so this process's own scheduling does not count), of the
+first joint_command whose velocity is not zero. Then the wrench goes
 back to zero, the commands must come back to rest, and the next trial starts after a
 random 20–60 ms, so trials fall at random phases of the 1 kHz control cycle.
 
 Split, from the joint_command header stamp (the controller's clock at its cycle):
 input = push published → controller cycle stamp (DDS in + waiting for the next cycle),
-output = stamp → arrival here (step, publish, DDS out, this process's executor).
+output = stamp → reception here (publish, DDS out).
+
+Side by side in the same run: ``baseline_publisher.py --mode echo``, the controller node's
+plumbing (EventsExecutor for handle/wrench in the main thread, a SCHED_FIFO 1 kHz thread
+publishing joint_command) without its control work.
 
 Target (issue 6): p99 ≤ 2 ms on one machine.
 
@@ -26,13 +31,14 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import benchgraph
 import benchlib
 import numpy as np
-from benchgraph import Child, RosSession
+from benchgraph import Child, PolledTopic, RosSession
 from benchlib import Report, Target, print_targets, summary_us
 
 NAMESPACE = "ltsc_bench_latency"
@@ -95,37 +101,29 @@ class HandlePublisher:
 
 
 class CommandWatch:
-    """joint_command arrivals: is the command moving, its header stamp, arrival time."""
+    """joint_command samples (polled raw subscription, see benchgraph.PolledTopic): is the
+    command moving, its header stamp, and its DDS reception time in this process."""
 
     def __init__(self, node: Any, topic: str) -> None:
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
         self.lock = threading.Lock()
         self.changed = threading.Condition(self.lock)
         self.last_moving: bool | None = None
-        self.events: list[tuple[int, int, bool]] = []  # (arrival ns, stamp ns, moving)
+        self.events: list[tuple[int, int, bool]] = []  # (received ns, stamp ns, moving)
         self.count = 0
-        self._previous: np.ndarray | None = None
-        self.field = "unknown"
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.subscription = node.create_subscription(JointState, topic, self._on, qos)
+        self.field = "velocity"
+        self.topic = PolledTopic(node, JointState, topic, self._on, poll_s=0.0005)
 
-    def _on(self, msg: Any) -> None:
-        arrival = time.time_ns()
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if len(msg.velocity):
-            self.field = "velocity"
-            moving = bool(np.max(np.abs(np.asarray(msg.velocity))) > MOTION_EPS)
-        else:
-            self.field = "position step"
-            position = np.asarray(msg.position)
-            previous, self._previous = self._previous, position
-            moving = previous is not None and bool(np.max(np.abs(position - previous)) > 1e-12)
+    def _on(self, data: bytes, info: Mapping[str, Any]) -> None:
+        received = int(info["received_timestamp"])
+        stamp = benchgraph.header_stamp_ns(data)
+        velocity = benchgraph.joint_state_velocity(data)
+        moving = bool(velocity.size) and bool(np.max(np.abs(velocity)) > MOTION_EPS)
         with self.changed:
             self.count += 1
             self.last_moving = moving
-            self.events.append((arrival, stamp, moving))
+            self.events.append((received, stamp, moving))
             if len(self.events) > 4000:
                 del self.events[:2000]
             self.changed.notify_all()
@@ -155,6 +153,68 @@ class CommandWatch:
             return True
 
 
+def _ms(stats: dict[str, float]) -> dict[str, float]:
+    return {k: (v / 1e3 if k != "n" else v) for k, v in stats.items()}
+
+
+def run_trials(
+    session: RosSession, name: str, argv: list[str], namespace: str, trials: int, log_dir: Path
+) -> dict[str, Any]:
+    """Start ``argv`` (a process serving ``namespace``), push ``trials`` times, stop it."""
+    watch = CommandWatch(session.poll_node, f"{namespace}/joint_command")
+    handle = HandlePublisher(session.node, f"{namespace}/handle/wrench")
+    child: Child = benchgraph.start(name, argv, log_dir, benchgraph.child_environment())
+    latencies: list[int] = []
+    inputs: list[int] = []
+    outputs: list[int] = []
+    lost = 0
+    try:
+        benchgraph.wait_for(
+            lambda: watch.count > 0 or not child.alive(), START_TIMEOUT, "the first joint_command"
+        )
+        if not child.alive():
+            raise RuntimeError(f"{name} exited:\n{child.log_tail()}")
+        benchgraph.wait_for(
+            lambda: handle.publisher.get_subscription_count() > 0,
+            START_TIMEOUT,
+            f"the handle/wrench subscription of {name}",
+        )
+        if not watch.wait_rest(10.0):
+            raise RuntimeError(f"{name}: joint_command never at rest with a zero wrench")
+        rng = random.Random(6)
+        for _ in range(trials):
+            handle.set_push(True)
+            handle.flipped.wait(1.0)
+            flip = handle.flip_ns
+            hit = watch.wait_state(True, flip, TRIAL_TIMEOUT)
+            handle.set_push(False)
+            handle.flipped.wait(1.0)
+            if hit is None:
+                lost += 1
+            else:
+                arrival, stamp = hit
+                latencies.append(arrival - flip)
+                inputs.append(stamp - flip)
+                outputs.append(arrival - stamp)
+            if watch.wait_state(False, handle.flip_ns, TRIAL_TIMEOUT) is None:
+                lost += 1
+            watch.wait_rest(TRIAL_TIMEOUT)
+            time.sleep(rng.uniform(0.02, 0.06))  # a random phase against the 1 kHz cycle
+    finally:
+        handle.close()
+        benchgraph.stop(child)
+        watch.topic.close()
+        session.node.destroy_publisher(handle.publisher)
+    return {
+        "trials": trials,
+        "lost": lost,
+        "detected_by": watch.field,
+        "end_to_end_ms": _ms(summary_us(latencies)),
+        "input_ms": _ms(summary_us(inputs)),
+        "output_ms": _ms(summary_us(outputs)),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="short smoke run (30 trials)")
@@ -164,103 +224,84 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     trials = args.trials or (30 if args.quick else 400)
     domain = benchgraph.choose_domain_id(args.domain_id)
-    print(f"ROS_DOMAIN_ID={domain}, {trials} trials")
+    print(f"ROS_DOMAIN_ID={domain}, {trials} trials per process")
+    sys.setswitchinterval(0.0002)  # this process: a publisher thread and an executor
 
-    latencies: list[int] = []
-    inputs: list[int] = []
-    outputs: list[int] = []
-    lost = 0
-    field = "unknown"
+    ltsc = benchgraph.VENV_BIN / "ltsc"
+    echo_ns = f"/{NAMESPACE}_echo"
+    phases = {
+        "baseline_echo": (
+            [
+                sys.executable,
+                str(benchlib.BENCH_DIR / "baseline_publisher.py"),
+                "--mode",
+                "echo",
+                "--fifo-priority",
+                "10",
+                "--switch-interval",
+                "0.0002",
+                "--ros-args",
+                "-r",
+                f"__ns:={echo_ns}",
+            ],
+            echo_ns,
+        ),
+        "controller": (
+            [
+                str(ltsc) if ltsc.exists() else "ltsc",
+                "launch",
+                "--only",
+                "controller",
+                "--namespace",
+                NAMESPACE,
+            ],
+            f"/{NAMESPACE}",
+        ),
+    }
+    results: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="ltsc_latency_") as tmp:
         session = RosSession("bench_latency", events_executor=True)
-        watch = CommandWatch(session.node, f"/{NAMESPACE}/joint_command")
-        handle = HandlePublisher(session.node, f"/{NAMESPACE}/handle/wrench")
-        ltsc = benchgraph.VENV_BIN / "ltsc"
-        argv_launch = [
-            str(ltsc) if ltsc.exists() else "ltsc",
-            "launch",
-            "--only",
-            "controller",
-            "--namespace",
-            NAMESPACE,
-        ]
-        launcher: Child = benchgraph.start(
-            "ltsc_launch", argv_launch, Path(tmp), benchgraph.child_environment()
-        )
         try:
-            benchgraph.wait_for(
-                lambda: watch.count > 0 or not launcher.alive(),
-                START_TIMEOUT,
-                "the first joint_command",
-            )
-            if not launcher.alive():
-                raise RuntimeError(f"controller exited:\n{launcher.log_tail()}")
-            benchgraph.wait_for(
-                lambda: handle.publisher.get_subscription_count() > 0,
-                START_TIMEOUT,
-                "the controller's handle/wrench subscription",
-            )
-            if not watch.wait_rest(10.0):
-                raise RuntimeError("joint_command never at rest with a zero wrench")
-            rng = random.Random(6)
-            for _ in range(trials):
-                handle.set_push(True)
-                handle.flipped.wait(1.0)
-                flip = handle.flip_ns
-                hit = watch.wait_state(True, flip, TRIAL_TIMEOUT)
-                handle.set_push(False)
-                handle.flipped.wait(1.0)
-                if hit is None:
-                    lost += 1
-                else:
-                    arrival, stamp = hit
-                    latencies.append(arrival - flip)
-                    inputs.append(stamp - flip)
-                    outputs.append(arrival - stamp)
-                back = watch.wait_state(False, handle.flip_ns, TRIAL_TIMEOUT)
-                if back is None:
-                    lost += 1
-                watch.wait_rest(TRIAL_TIMEOUT)
-                gap = rng.uniform(0.02, 0.06)  # random phase against the control cycle
-                time.sleep(gap)
-            field = watch.field
+            for name, (command, namespace) in phases.items():
+                results[name] = run_trials(session, name, command, namespace, trials, Path(tmp))
         finally:
-            handle.close()
-            benchgraph.stop(launcher)
             session.close()
 
-    total = summary_us(latencies)
-    split_in, split_out = summary_us(inputs), summary_us(outputs)
-    print(f"detected by joint_command {field}; {len(latencies)} trials, {lost} lost")
-    for name, s in (
-        ("end to end", total),
-        ("input (→ cycle stamp)", split_in),
-        ("output (stamp → arrival)", split_out),
-    ):
+    for name, result in results.items():
         print(
-            f"  {name:26s} p50 {s['median'] / 1e3:.3f} ms  p99 {s['p99'] / 1e3:.3f} ms  "
-            f"max {s['max'] / 1e3:.3f} ms"
+            f"{name}: detected by joint_command {result['detected_by']}; "
+            f"{trials} trials, {result['lost']} lost"
         )
+        for part, key in (
+            ("end to end", "end_to_end_ms"),
+            ("input (→ cycle stamp)", "input_ms"),
+            ("output (stamp → arrival)", "output_ms"),
+        ):
+            s = result[key]
+            print(
+                f"  {part:26s} p50 {s['median']:.3f} ms  p99 {s['p99']:.3f} ms  "
+                f"max {s['max']:.3f} ms"
+            )
 
+    controller = results["controller"]["end_to_end_ms"]
+    echo = results["baseline_echo"]["end_to_end_ms"]
     report = Report("latency", args.quick)
-    ms = {k: (v / 1e3 if isinstance(v, float) else v) for k, v in total.items()}
     report.figures = {
         "unit": "ms",
-        "trials": trials,
-        "lost": lost,
-        "detected_by": field,
-        "end_to_end_ms": ms,
-        "input_ms": {k: (v / 1e3 if isinstance(v, float) else v) for k, v in split_in.items()},
-        "output_ms": {k: (v / 1e3 if isinstance(v, float) else v) for k, v in split_out.items()},
-        "measured_to": "callback arrival in the bench process (EventsExecutor): an upper bound",
+        "measured_to": "DDS reception of the joint_command in the bench process (rmw "
+        "received_timestamp), from the time just before the push was published",
+        "baseline": "baseline_publisher.py --mode echo: the controller's threads and QoS, "
+        "velocity = 1e-3 · force x, no control work",
+        **results,
     }
     report.targets = [
         Target(
             "wrench → joint_command latency p99",
-            ms["p99"],
+            controller["p99"],
             2.0,
             "ms",
-            note=f"p50 {ms['median']:.3f} ms, {lost} lost",
+            note=f"p50 {controller['median']:.3f} ms; echo baseline p50 "
+            f"{echo['median']:.3f} / p99 {echo['p99']:.3f} ms",
         )
     ]
     print_targets(report.targets)

@@ -12,10 +12,12 @@ Phases, one after the other in the same run (fresh ROS domain, discovery on this
 3. baseline, second half (so the baseline brackets the graph run in time);
 4. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
 
-Measured in this process for every phase, from ``joint_states`` (EventsExecutor, raw
-messages): the period between consecutive ``header.stamp`` values (set by the publishing
-loop: this is what the README quotes for p99.9, max and the histogram) and between the
-callback arrival times (adds DDS + this process's scheduling). For the controller, also
+Measured in this process for every phase, from ``joint_states`` (a reliable raw
+subscription drained by a polling thread, no executor): the period between consecutive
+``header.stamp`` values (set by the publishing loop: this is what the README quotes for
+p99.9, max and the histogram) and between the DDS reception times (adds the transport;
+the rmw's ``received_timestamp``, so this process's own scheduling does not count); the
+publisher's sequence numbers show any sample not received. For the controller, also
 its own figures from ``status`` (ltsc_msgs/ControllerStatus: loop_rate_hz, period_p50/p99/
 max_ms over its statistics window, overruns since start, cycles) and the CPU of every node
 from /proc/<pid>/stat.
@@ -147,7 +149,16 @@ def measure(
         "header_stamp": benchgraph.period_figures(arrays["stamp"]),
         "arrival": benchgraph.period_figures(arrays["received"]),
         "messages": int(arrays["stamp"].size),
-        "dropped_by_recorder": recorder.dropped,
+        "missed_by_recorder": recorder.missed(),
+        "overflow": recorder.overflow,
+        "dds_latency_ms": {
+            "p50": float(np.percentile((arrays["received"] - arrays["source"]) / 1e6, 50))
+            if arrays["stamp"].size
+            else float("nan"),
+            "p99": float(np.percentile((arrays["received"] - arrays["source"]) / 1e6, 99))
+            if arrays["stamp"].size
+            else float("nan"),
+        },
     }
     return figures, load
 
@@ -160,11 +171,10 @@ def run_baseline(
     stats_path = log_dir / f"baseline_{tag}.json"
     namespace = f"/{NAMESPACE}_{tag}"
     recorder = StampRecorder(
-        session.node,
+        session.poll_node,
         JointState,
         f"{namespace}/joint_states",
         int(seconds * 1100) + 1000,
-        with_info=False,
     )
     child = benchgraph.start(
         f"baseline_{tag}",
@@ -189,7 +199,7 @@ def run_baseline(
         figures, load = measure(recorder, seconds, CpuMeter({"baseline": child.pid}), [child])
     finally:
         benchgraph.stop(child)
-        session.node.destroy_subscription(recorder.subscription)
+        recorder.close()
     own: dict[str, Any] = {}
     if stats_path.exists():
         data = json.loads(stats_path.read_text())
@@ -230,11 +240,10 @@ def run_graph(
     from sensor_msgs.msg import JointState
 
     recorder = StampRecorder(
-        session.node,
+        session.poll_node,
         JointState,
         f"/{NAMESPACE}/joint_states",
         int(seconds * 1100) + 1000,
-        with_info=False,
     )
     status = StatusLog(session.node, f"/{NAMESPACE}/status")
     ltsc = benchgraph.VENV_BIN / "ltsc"
@@ -275,7 +284,7 @@ def run_graph(
             spy = benchgraph.py_spy_profile(pids["controller"], spy_seconds, log_dir)
     finally:
         code = benchgraph.stop(launcher, timeout=20.0)
-        session.node.destroy_subscription(recorder.subscription)
+        recorder.close()
         session.node.destroy_subscription(status.subscription)
     figures["status"] = status.summary()
     figures["py_spy_controller"] = spy
