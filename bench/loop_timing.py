@@ -10,7 +10,10 @@ Phases, one after the other in the same run (fresh ROS domain, discovery on this
    push, null space, record, learned: every law runs), ``--duration`` seconds after a
    warm-up of 2000 controller cycles;
 3. baseline, second half (so the baseline brackets the graph run in time);
-4. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
+4. decomposition: the same loop as ``--mode echo`` with the handle simulator streaming
+   handle/wrench into it at 1 kHz (received by an EventsExecutor in the main thread, as
+   the controller does): the controller's plumbing without its control work;
+5. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
 
 Measured in this process for every phase, from ``joint_states`` (a reliable raw
 subscription drained by a polling thread, no executor): the period between consecutive
@@ -35,6 +38,7 @@ import json
 import os
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -166,14 +170,17 @@ def measure(
 def run_baseline(
     session: RosSession, mode: str, seconds: float, log_dir: Path, tag: str
 ) -> dict[str, Any]:
+    """One baseline phase. ``echo``: with the handle simulator (``ltsc launch --only
+    ftsensor_sim``) streaming handle/wrench at 1 kHz into it, recorded on joint_command."""
     from sensor_msgs.msg import JointState
 
     stats_path = log_dir / f"baseline_{tag}.json"
     namespace = f"/{NAMESPACE}_{tag}"
+    topic = "joint_command" if mode == "echo" else "joint_states"
     recorder = StampRecorder(
         session.poll_node,
         JointState,
-        f"{namespace}/joint_states",
+        f"{namespace}/{topic}",
         int(seconds * 1100) + 1000,
     )
     child = benchgraph.start(
@@ -193,12 +200,18 @@ def run_baseline(
         log_dir,
         benchgraph.child_environment(),
     )
+    sensor: Child | None = None
     try:
         if not recorder.first.wait(START_TIMEOUT):
-            raise RuntimeError(f"baseline {tag}: no joint_states:\n{child.log_tail()}")
-        figures, load = measure(recorder, seconds, CpuMeter({"baseline": child.pid}), [child])
+            raise RuntimeError(f"baseline {tag}: no {topic}:\n{child.log_tail()}")
+        if mode == "echo":
+            sensor = start_sensor(session, namespace, log_dir)
+        children = [child] if sensor is None else [child, sensor]
+        figures, load = measure(recorder, seconds, CpuMeter({"baseline": child.pid}), children)
     finally:
         benchgraph.stop(child)
+        if sensor is not None:
+            benchgraph.stop(sensor)
         recorder.close()
     own: dict[str, Any] = {}
     if stats_path.exists():
@@ -215,6 +228,40 @@ def run_baseline(
     figures["cpu_percent"] = load["baseline"]
     figures["own_loop"] = own
     return figures
+
+
+def start_sensor(session: RosSession, namespace: str, log_dir: Path) -> Child:
+    """``ltsc launch --only ftsensor_sim`` in ``namespace``; returns once the echo baseline
+    there publishes a joint_command moved by it (sensor noise is never exactly zero)."""
+    from sensor_msgs.msg import JointState
+
+    moved = threading.Event()
+
+    def on_command(data: bytes, _info: Any) -> None:
+        if np.any(benchgraph.joint_state_velocity(data) != 0.0):
+            moved.set()
+
+    watch = benchgraph.PolledTopic(
+        session.poll_node, JointState, f"{namespace}/joint_command", on_command
+    )
+    ltsc = benchgraph.VENV_BIN / "ltsc"
+    argv = [
+        str(ltsc) if ltsc.exists() else "ltsc",
+        "launch",
+        "--only",
+        "ftsensor_sim",
+        "--namespace",
+        namespace.strip("/"),
+    ]
+    sensor = benchgraph.start(
+        f"sensor_{namespace.strip('/')}", argv, log_dir, benchgraph.child_environment()
+    )
+    try:
+        if not moved.wait(START_TIMEOUT):
+            raise RuntimeError(f"echo baseline never moved by the sensor:\n{sensor.log_tail()}")
+    finally:
+        watch.close()
+    return sensor
 
 
 def graph_pids(launcher: Child) -> dict[str, int]:
@@ -349,6 +396,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"graph phase failed: {exc}")
             print("graph done")
             base_b = run_baseline(session, "thread", seconds / 2, log_dir, "thread_b")
+            echo = run_baseline(session, "echo", seconds / 2, log_dir, "echo")
             timer = run_baseline(session, "timer", seconds / 3, log_dir, "timer")
         finally:
             session.close()
@@ -359,6 +407,7 @@ def main(argv: list[str] | None = None) -> int:
         ("baseline thread (1st half)", base_a),
         ("controller in full graph", graph),
         ("baseline thread (2nd half)", base_b),
+        ("echo + 1 kHz handle input", echo),
         ("baseline rclpy timer 1 ms", timer),
     ):
         h = fig.get("header_stamp", {})
@@ -410,6 +459,7 @@ def main(argv: list[str] | None = None) -> int:
         "baseline_thread_first_half": base_a,
         "baseline_thread_second_half": base_b,
         "baseline_thread": baseline,
+        "baseline_echo_with_sensor_input": echo,
         "baseline_timer": timer,
         "controller_graph": graph,
     }
