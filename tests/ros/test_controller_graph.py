@@ -365,15 +365,16 @@ def test_state_node_restart_restores_records_while_controller_runs(fresh: Sessio
     wait_until(lambda: len(fresh.library.latest.records) == 1, 5.0, "one record on recorded_poses")
     recorded = fresh.library.latest.records[0]
     state = fresh.graph.nodes["state"]
-    assert state.stop(signal.SIGTERM) is not None
+    assert state.stop(signal.SIGKILL) is not None  # no clean shutdown: DDS still lists it
     assert fresh.library_file.is_file()
-    # While the state node is down the controller keeps running and refuses to record.
+    # While the state node is down the controller keeps running and refuses to record: at
+    # once if DDS knows the server is gone, else after state_service_timeout (2 s).
     before = fresh.joints.count
     started = time.monotonic()
     refused = fresh.record()
     took = time.monotonic() - started
     assert not refused.success and "state" in refused.message, refused.message
-    assert took < 3.5, f"record_pose took {took:.2f} s without a state node"
+    assert took < 2.0 + 1.5, f"record_pose took {took:.2f} s without a state node"
     wait_until(lambda: fresh.joints.count - before >= 500, 5.0, "joint_states while state is down")
     assert fresh.status.latest.recorded_count == 1  # the controller keeps its snapshot
     state.start()
