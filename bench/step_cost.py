@@ -24,6 +24,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import benchlib
 import numpy as np
@@ -90,6 +91,75 @@ def closest_case(name: str, kinematics: RobotKinematics, library: RecordLibrary)
     state = kinematics.compute(Q_START)
     p, R = state.tip_position, state.tip_rotation
     return Case(name, lambda: None, lambda: library.closest(p, R), [])
+
+
+class KdTreeClosest:
+    """A *proposal* for ``RecordLibrary.closest`` (records.py), measured here only: exact
+    closest record by d_pos/0.15 + d_rot/0.73 through a k-d tree (scipy) in the scaled
+    12-D embedding z = [p / 0.15, flat(R) / 0.73]. There ‖z_i − z‖ = √(a² + b²) ≤ a + b =
+    score (a, b: the two scaled metrics), so once ``k`` tree neighbours are scored exactly,
+    no record farther than the best score in z can beat it: done if the k-th neighbour is
+    that far, else one ball query of that radius finishes exactly."""
+
+    def __init__(self, library: RecordLibrary, k: int = 8) -> None:
+        from scipy.spatial import cKDTree
+
+        thresholds = library.thresholds
+        self._wp = 1.0 / thresholds.position_threshold
+        self._wr = 1.0 / thresholds.rotation_threshold
+        self._positions = np.array(library.positions)
+        self._rotations = np.array([r.rotation.reshape(9) for r in library.records])
+        z = np.hstack([self._positions * self._wp, self._rotations * self._wr])
+        self._tree = cKDTree(z)
+        self._k = min(k, len(library))
+
+    def _scores(self, index: npt.NDArray[np.intp], p: FloatArray, r: FloatArray) -> FloatArray:
+        d = self._positions[index] - p
+        d_pos = np.sqrt(np.einsum("ij,ij->i", d, d))
+        d_rot = np.sqrt(np.maximum(6.0 - 2.0 * (self._rotations[index] @ r), 0.0))
+        scores: FloatArray = d_pos * self._wp + d_rot * self._wr
+        return scores
+
+    def closest(self, position: FloatArray, rotation: FloatArray) -> int:
+        r = rotation.reshape(9)
+        z = np.concatenate([position * self._wp, r * self._wr])
+        distances, index = self._tree.query(z, k=self._k)
+        index = np.atleast_1d(index)
+        scores = self._scores(index, position, r)
+        best = int(np.argmin(scores))
+        if np.atleast_1d(distances)[-1] >= scores[best]:
+            return int(index[best])
+        ball = np.asarray(self._tree.query_ball_point(z, float(scores[best])), dtype=np.intp)
+        scores = self._scores(ball, position, r)
+        return int(ball[np.argmin(scores)])
+
+
+def proposal_cases(
+    kinematics: RobotKinematics, params: ControllerParams, libraries: dict[int, RecordLibrary]
+) -> tuple[list[Case], dict[str, Any]]:
+    """The proposal above next to what it would replace, with agreement checks."""
+    state = kinematics.compute(Q_START)
+    p, R = state.tip_position, state.tip_rotation
+    checks: dict[str, Any] = {}
+    cases: list[Case] = []
+    rng = np.random.default_rng(7)
+    for n, library in libraries.items():
+        if n < 1_000:
+            continue
+        t0 = time.perf_counter()
+        tree = KdTreeClosest(library)
+        build_ms = 1e3 * (time.perf_counter() - t0)
+        queries = [kinematics.compute(Q_START + rng.normal(0.0, 0.3, 7)) for _ in range(50)]
+        agree = all(
+            tree.closest(s.tip_position, s.tip_rotation)
+            == library.closest(s.tip_position, s.tip_rotation)
+            for s in queries
+        )
+        checks[f"kdtree_{n}"] = {"build_ms": build_ms, "same_index_as_library_50_poses": agree}
+        cases.append(
+            Case(f"closest_kdtree_{n} (proposal)", lambda: None, lambda t=tree: t.closest(p, R), [])
+        )
+    return cases, checks
 
 
 class PinkStep:
@@ -176,6 +246,11 @@ def profile_learned(
     return text
 
 
+def _is_step(name: str) -> bool:
+    """A whole control step (compared with pink), not one of its parts."""
+    return name in ("naive", "null_space", "pink_daqp") or name.startswith("learned_")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="short smoke run (a few seconds)")
@@ -219,6 +294,8 @@ def main(argv: list[str] | None = None) -> int:
         for n in counts
     ]
     cases += [closest_case(f"closest_{n}", kinematics, libraries[n]) for n in counts]
+    extra_cases, proposal_checks = proposal_cases(kinematics, params, libraries)
+    cases += extra_cases
     pink_step = PinkStep(kinematics, params, record_q)
     cases.append(Case("pink_daqp", pink_step.reset, pink_step.step, []))
 
@@ -230,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for case in cases:
         s = stats[case.name]
-        ratio = s["median"] / pink_median if not case.name.startswith("closest") else ""
+        ratio = s["median"] / pink_median if _is_step(case.name) else ""
         rows.append([case.name, s["median"], s["p90"], s["p99"], s["max"], ratio])
     print_table(rows, ["case", "median µs", "p90 µs", "p99 µs", "max µs", "median / pink"])
 
@@ -266,10 +343,15 @@ def main(argv: list[str] | None = None) -> int:
             "posture_target_record": {"library_size": reference_n, "index": reference_index},
             "median_us": pink_median,
         },
+        "proposals": {
+            "checks": proposal_checks,
+            "note": "KdTreeClosest is a proposed change to records.py (RecordLibrary."
+            "closest), measured here; the core is unchanged",
+        },
         "ratio_to_pink": {
             case.name: stats[case.name]["median"] / pink_median
             for case in cases
-            if not case.name.startswith("closest")
+            if _is_step(case.name)
         },
     }
     if 100 in counts:
