@@ -54,3 +54,11 @@ def test_statistics_over_the_window() -> None:
     assert (figures.overruns, figures.cycles) == (1, 6)
     with pytest.raises(ValueError):
         LoopStatistics(window=1, overrun_ns=1)
+
+
+def test_a_refused_realtime_request_is_reported_not_raised() -> None:
+    from ltsc_control.nodes.loop_timing import request_realtime
+
+    assert request_realtime(0) is None  # off
+    reason = request_realtime(1000)  # no such SCHED_FIFO priority (1..99): refused
+    assert reason is not None and "1000" in reason
