@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from geometry_msgs.msg import WrenchStamped
-from ltsc_control.conversions import time_from_ns, wrench_from_msg, wrench_to_msg
+from ltsc_control.conversions import time_from_ns, wrench_from_msg
 from ltsc_control.core.params import describe
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
@@ -95,6 +95,26 @@ MODE_NUMBERS = {
 READY_POLL = 0.01  # s between looks for a controller service that is not there yet
 STATISTICS_WINDOW = 1000  # sensor periods in the loop statistics (1 s at 1 kHz)
 GIL_SWITCH_INTERVAL = 1e-4  # s: the sensor loop gets the GIL back within 0.1 ms, not 5 ms
+
+
+class _ReusedWrench:
+    """One WrenchStamped refilled per sample: publishing serializes it at once, and
+    refilling costs ~1 µs where building a new message (``wrench_to_msg``) costs ~9 µs,
+    twice per sample at 1 kHz."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.msg = WrenchStamped()
+        self.msg.header.frame_id = frame_id
+        self._stamp = self.msg.header.stamp
+        self._force = self.msg.wrench.force
+        self._torque = self.msg.wrench.torque
+
+    def fill(self, wrench: FloatArray, stamp_ns: int) -> WrenchStamped:
+        """The message with ``wrench`` [f N; τ N·m] and ``stamp_ns`` (ns since the epoch)."""
+        self._stamp.sec, self._stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        f, t = self._force, self._torque
+        f.x, f.y, f.z, t.x, t.y, t.z = wrench.tolist()
+        return self.msg
 
 
 @dataclass
@@ -338,7 +358,8 @@ class FtSensorSimNode(LtscNode):
             self.get_logger().warning(f"{refused}; running with normal scheduling")
         period_ns = self._period_ns
         period = period_ns * 1e-9
-        frame = self._params.frame_id
+        raw_msg = _ReusedWrench(self._params.frame_id)
+        filtered_msg = _ReusedWrench(self._params.frame_id)
         clock = DeadlineClock(period_ns, max_lag=self._params.max_catch_up)
         profile_start: int | None = None  # sample index where the profile's t = 0 is
         events_from = 0.0  # profile time (s) from which events are still due
@@ -378,8 +399,8 @@ class FtSensorSimNode(LtscNode):
                     throttle_duration_sec=1.0,
                 )
             stamp_ns = first_stamp_ns + k * period_ns
-            self._raw_publisher.publish(wrench_to_msg(measured, stamp_ns, frame))
-            self._publisher.publish(wrench_to_msg(filtered, stamp_ns, frame))
+            self._raw_publisher.publish(raw_msg.fill(measured, stamp_ns))
+            self._publisher.publish(filtered_msg.fill(filtered, stamp_ns))
             if self._profile is not None and profile_start is not None:
                 events_to = (k - profile_start + 1) * period  # also what a skip jumped over
                 for event in self._profile.events_between(events_from, events_to):
