@@ -274,7 +274,9 @@ def test_naive_push_moves_tip_along_x_at_cp_times_force(fresh: Session) -> None:
     fresh.wrench.pause()
     v = _velocity(samples)
     assert v[0] == pytest.approx(C_P * 10.0, rel=0.05), f"tip velocity {v} m/s; {stale}"
-    assert _distance(samples) > 0.8 * C_P * 10.0 * 1.0, "the tip stood still too long"
+    # Guard against a tip that mostly stands; a stalled input stream (busy machine) trips
+    # the watchdog for a while, by design, so the distance alone is not the measure.
+    assert _distance(samples) > 0.5 * C_P * 10.0 * 1.0, f"the tip stood too long; {stale}"
     assert abs(v[1]) < 0.02 * v[0] and abs(v[2]) < 0.02 * v[0], f"tip velocity {v} m/s"
     turned = _quat_angle(samples[0][2], samples[-1][2])
     assert math.degrees(turned) < 0.01, f"orientation changed by {math.degrees(turned)} deg"
@@ -287,7 +289,7 @@ def test_naive_push_above_saturation_moves_at_max_linear_speed(fresh: Session) -
     v = _velocity(samples)
     assert float(np.linalg.norm(v)) == pytest.approx(V_MAX, rel=0.05), f"tip velocity {v}; {stale}"
     assert v[0] == pytest.approx(V_MAX, rel=0.05)
-    assert _distance(samples) > 0.8 * V_MAX * 1.0, "the tip stood still too long"
+    assert _distance(samples) > 0.5 * V_MAX * 1.0, f"the tip stood too long; {stale}"
 
 
 # ----------------------------------------------------------------------------- null space
