@@ -197,7 +197,9 @@ class _Recorder:
         known = dict(self.node.get_topic_names_and_types())
         for topic in list(self.pending):
             types = known.get(topic)
-            if not types:
+            # A topic is known as soon as anyone subscribes to it; wait for a publisher, so
+            # that its QoS decides ours and goes into the bag.
+            if not types or not self.node.get_publishers_info_by_topic(topic):
                 continue
             self.pending.remove(topic)
             if len(types) != 1:
