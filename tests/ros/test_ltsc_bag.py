@@ -91,7 +91,24 @@ def test_a_recording_holds_every_stream_with_definitions_hashes_and_qos(
     started = time.monotonic()
     wait_until(lambda: time.monotonic() - started > 3.0, 10, "3 s of recording")  # a window
     output = _stop(recorder)
+    sqlite = tmp_path / "session_sqlite"
+    recorder = ltsc(
+        "bag",
+        "record",
+        "-o",
+        str(sqlite),
+        "status",
+        "--namespace",
+        ns,
+        "--storage",
+        "sqlite3",
+        "--duration",
+        "4",
+    )
+    assert recorder.wait(STARTUP) == 0, recorder.output()
     _stop(graph)
+    assert [p.suffix for p in sqlite.iterdir() if p.suffix in (".db3", ".mcap")] == [".db3"]
+    assert len(_messages(sqlite, f"{ns}/status")) > 20
 
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9
@@ -122,9 +139,11 @@ def test_a_recording_holds_every_stream_with_definitions_hashes_and_qos(
     assert len(stamps) / span == pytest.approx(1000.0, rel=0.05)
     assert np.isfinite(positions).all()
     wrenches = _messages(bag, f"{ns}/handle/wrench")
-    assert len(wrenches) / span == pytest.approx(1000.0, rel=0.05)
     timestamps = [t for t, _m in wrenches]
     assert timestamps == sorted(timestamps)
+    assert len(wrenches) / ((timestamps[-1] - timestamps[0]) * 1e-9) == pytest.approx(
+        1000.0, rel=0.05
+    )
     statuses = _messages(bag, f"{ns}/status")  # a custom type, read from the bag's definition
     assert len(statuses) / span >= 45.0
     assert statuses[-1][1].__msgtype__ == "ltsc_msgs/msg/ControllerStatus"
