@@ -1,17 +1,17 @@
-# gui_bridge_node: every parameter with its default (declared in ltsc_gui_bridge/params.py;
-# tests/gui/test_gui_params.py checks that both agree).
+# gui_bridge_node: every parameter with its default (declared once in
+# ltsc_gui_bridge/params.py; tests/gui/test_gui_params.py checks that both agree).
 #   ros2 run ltsc_gui_bridge gui_bridge_node --ros-args --params-file gui_bridge.yaml
 # '/**/gui_bridge' matches the node in any namespace (ltsc launch uses /ltsc).
 /**/gui_bridge:
   ros__parameters:
     # iiwa variant whose URDF is published on robot_description and drawn (must match the
     # controller's)
-    robot_variant: "iiwa14_r820"
+    robot_variant: iiwa14_r820
     # rigid endoscope length, flange to tip (must match the controller's) [m]
     endoscope_length: 0.3
-    # scenario YAML whose obstacles and target are drawn; empty: the default scenario of
-    # ltsc_control (scenarios/paper.yaml)
-    scenario_file: ""
+    # scenario YAML whose obstacles and target are drawn (the controller's scenario_file);
+    # package://<pkg>/<path> is looked up in the package; empty: none
+    scenario_file: package://ltsc_control/scenarios/paper.yaml
     # rate of the markers topic and of the browser scene updates [Hz]
     visualization_rate: 30.0
     # number of tip positions kept in the tip trail [points]
@@ -23,17 +23,18 @@
     # serve the browser GUI (false: ROS topics only, e.g. for RViz)
     gui_enabled: true
     # address the browser GUI listens on (127.0.0.1: this machine only)
-    gui_host: "127.0.0.1"
+    gui_host: 127.0.0.1
     # TCP port of the browser GUI; 0 picks a free one (printed at start)
     gui_port: 8080
     # a service call from the GUI fails with a message after this time [s]
     service_timeout: 5.0
     # the GUI reports the controller as silent after this long without status [s]
     status_timeout: 1.0
-    # spring constant of the virtual handle: force per displacement from rest [N/m]
+    # spring constant of the virtual handle: force per displacement from rest [N/m]; f = k_f
+    # Δp
     handle_stiffness: 250.0
-    # torsion constant of the virtual handle: torque per rotation from rest (rotation vector)
-    # [N·m/rad]
+    # torsion constant of the virtual handle: torque per rotation from rest (rotation
+    # vector) [N·m/rad]; τ = k_τ θ u
     handle_torque_stiffness: 3.0
     # the virtual handle's force norm is capped here (direction kept) [N]
     handle_max_force: 60.0
@@ -43,10 +44,10 @@
     handle_publish_rate: 100.0
     # rest position of the virtual handle in the base frame (where it is drawn) [m]
     handle_position: [0.25, -0.65, 0.35]
-    # roll, pitch, yaw of the handle frame in the base frame (the same as the controller's); the
-    # gizmo's axes are the handle axes [rad]
+    # roll, pitch, yaw of the handle frame in the base frame (the same as the controller's);
+    # the gizmo's axes are the handle axes [rad]
     handle_rotation_rpy: [0.0, 0.0, 0.0]
     # frame_id written into handle/applied_wrench
-    handle_frame_id: "handle"
+    handle_frame_id: handle
     # size of the virtual handle gizmo in the 3D scene [m]
     handle_scale: 0.25

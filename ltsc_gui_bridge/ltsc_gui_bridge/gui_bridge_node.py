@@ -15,8 +15,9 @@ Reads ``joint_states`` (sensor_msgs/JointState, 1 kHz from the controller; the s
 topic that robot_state_publisher and RViz consume) through a keep-last-1 best-effort
 subscription that is *not* in the executor: the visualization timer takes the newest sample
 30 times a second, so the 1 kHz stream never wakes this process. ``status``
-(ControllerStatus) and ``handle/buttons`` (ButtonState) are best-effort keep-last-1 (they
-match reliable and best-effort publishers); ``recorded_poses`` is reliable + transient local.
+(ControllerStatus) is best-effort keep-last-1 (it matches reliable and best-effort
+publishers); ``handle/buttons`` (ButtonState) and ``recorded_poses`` (RecordedPoseArray) are
+reliable + transient local, as their publishers latch them.
 
 The GUI's buttons call ``handle/press``, ``controller/set_mode``, ``controller/load_scenario``,
 ``state/clear``, ``state/save`` and ``state/load`` asynchronously; a call without an answer
@@ -28,24 +29,21 @@ from __future__ import annotations
 
 import math
 import queue
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
-from ltsc_control.core.errors import LtscError, ParameterError
+from ltsc_control.core.errors import LtscError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.params import describe, from_mapping
+from ltsc_control.core.params import describe
 from ltsc_control.core.records import quaternion_to_rotation
 from ltsc_control.core.robot_model import BASE_FRAME, build_urdf
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.controller_node import resolve_scenario_file
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -53,13 +51,13 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from ltsc_gui_bridge.marker_conversions import marker_array_from_specs, status_view_from_messages
+from ltsc_gui_bridge.marker_conversions import MarkerArrayBuilder, status_view_from_messages
 from ltsc_gui_bridge.markers import SceneData, StatusView, TipTrail, build_markers
-from ltsc_gui_bridge.params import GuiBridgeParams
+from ltsc_gui_bridge.params import NODE_NAME, GuiBridgeParams
 from ltsc_gui_bridge.scenario_view import ScenarioView, load_scenario_view
-from ltsc_gui_bridge.urdf_visuals import parse_link_visuals
+from ltsc_gui_bridge.urdf_visuals import parse_joints, parse_link_visuals
 from ltsc_gui_bridge.virtual_handle import HandleSpring
-from ltsc_gui_bridge.web_gui import GuiAction, GuiStartError, WebGui
+from ltsc_gui_bridge.web_gui import GuiAction, WebGui
 from ltsc_msgs.msg import ButtonState, ControllerStatus, RecordedPoseArray
 from ltsc_msgs.srv import LoadScenario, PosesFile, PressButton, SetMode
 
@@ -92,14 +90,10 @@ class _PendingCall:
 
 
 def declare_parameters(node: Node) -> GuiBridgeParams:
-    """Declare every GuiBridgeParams field (description with its unit) and validate them."""
-    values = {}
-    for info in describe(GuiBridgeParams):
-        default = list(info.default) if isinstance(info.default, tuple) else info.default
-        unit = f" [{info.unit}]" if info.unit else ""
-        descriptor = ParameterDescriptor(description=f"{info.description}{unit}", read_only=True)
-        values[info.name] = node.declare_parameter(info.name, default, descriptor).value
-    return from_mapping(GuiBridgeParams, values)
+    """Declare every GuiBridgeParams field (read at start only) and validate the values."""
+    names = [info.name for info in describe(GuiBridgeParams)]
+    parameters = DataclassParameters(node, [GuiBridgeParams], read_only=names)
+    return parameters.get(GuiBridgeParams)
 
 
 def _take_latest(subscription: Any) -> Any | None:
@@ -113,24 +107,21 @@ def _take_latest(subscription: Any) -> Any | None:
         latest = taken[0]
 
 
-class GuiBridgeNode(Node):
+class GuiBridgeNode(LtscNode):
     """Message plumbing between the graph, the marker builder and the browser GUI."""
 
-    def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__("gui_bridge", **node_kwargs)
+    NODE_NAME = NODE_NAME
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
         self.params = declare_parameters(self)
-        self.add_on_set_parameters_callback(
-            lambda _p: SetParametersResult(
-                successful=False, reason="gui_bridge parameters are read at start: restart it"
-            )
-        )
         p = self.params
         urdf = build_urdf(p.robot_variant, endoscope_length=p.endoscope_length)
         self._kinematics = RobotKinematics.from_urdf(urdf)
         self._joint_index = {name: i for i, name in enumerate(self._kinematics.joint_names)}
         self._q: np.ndarray | None = None
+        self._marker_builder = MarkerArrayBuilder(BASE_FRAME)
         self._trail = TipTrail(p.trail_length, p.trail_min_step)
-        self._scenario_path = p.scenario_file
         self._scenario = self._load_scenario(p.scenario_file, fatal=True)
         self._records: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
         self._status: ControllerStatus | None = None
@@ -190,6 +181,7 @@ class GuiBridgeNode(Node):
                 host=p.gui_host,
                 port=p.gui_port,
                 visuals=parse_link_visuals(urdf),
+                joints=parse_joints(urdf),
                 spring=self._spring,
                 handle_scale=p.handle_scale,
                 on_action=self._enqueue,
@@ -204,10 +196,6 @@ class GuiBridgeNode(Node):
     def _on_status(self, msg: ControllerStatus) -> None:
         self._status = msg
         self._status_time = time.monotonic()
-        if msg.scenario and msg.scenario != self._scenario_path and Path(msg.scenario).is_file():
-            # someone else loaded a scenario: draw it
-            self._scenario_path = msg.scenario
-            self._scenario = self._load_scenario(msg.scenario, fatal=False) or self._scenario
 
     def _on_buttons(self, msg: ButtonState) -> None:
         self._buttons = msg
@@ -235,13 +223,15 @@ class GuiBridgeNode(Node):
                 q[index] = value
         self._q = q
 
-    def _load_scenario(self, path: str, *, fatal: bool) -> ScenarioView | None:
+    def _load_scenario(self, value: str, *, fatal: bool) -> ScenarioView | None:
+        """The scenario of a scenario_file value (package:// or a path; empty: none)."""
         try:
-            return load_scenario_view(path)
+            path = resolve_scenario_file(value)
+            return None if path is None else load_scenario_view(path)
         except LtscError as exc:
             if fatal:
                 raise
-            self.get_logger().error(f"scenario {path!r}: {exc}")
+            self.get_logger().error(f"scenario {value!r}: {exc}")
             return None
 
     # --- outputs -----------------------------------------------------------------------
@@ -252,10 +242,9 @@ class GuiBridgeNode(Node):
 
     def _visualize(self) -> None:
         self._update_configuration()
-        placements = None
         if self._q is not None:
-            placements = self._kinematics.frame_placements(self._q)
-            self._trail.push(placements[self._kinematics.tip_frame][0])
+            tip = self._kinematics.frame_positions(self._q, [self._kinematics.tip_frame])[0]
+            self._trail.push(tip)
         status = self._status_view()
         scenario = self._scenario
         scene = SceneData(
@@ -267,10 +256,10 @@ class GuiBridgeNode(Node):
         )
         specs = build_markers(scene, record_axes_length=self.params.record_axes_length)
         stamp = self.get_clock().now().to_msg()
-        self._markers_pub.publish(marker_array_from_specs(specs, frame_id=BASE_FRAME, stamp=stamp))
+        self._markers_pub.publish(self._marker_builder.build(specs, stamp))
         if self.gui is not None:
-            if placements is not None:
-                self.gui.set_robot(placements)
+            if self._q is not None:
+                self.gui.set_robot(dict(zip(self._kinematics.joint_names, self._q, strict=True)))
             self.gui.set_scene(scene)
             now = time.monotonic()
             if now - self._last_panel >= STATUS_PANEL_PERIOD:
@@ -362,11 +351,8 @@ class GuiBridgeNode(Node):
     def _scenario_loaded(self, requested: str, response: Any) -> tuple[bool, str]:
         if not response.success:
             return False, response.message
-        path = requested or self.params.scenario_file
-        scenario = self._load_scenario(path, fatal=False)
-        if scenario is not None:
-            self._scenario = scenario
-            self._scenario_path = path
+        # the controller loaded it: draw the same file (or none, for an empty value)
+        self._scenario = self._load_scenario(requested or self.params.scenario_file, fatal=False)
         self._trail.clear()
         return True, f"scenario {response.name!r} loaded" + (
             f" ({response.message})" if response.message else ""
@@ -432,34 +418,16 @@ class GuiBridgeNode(Node):
         if self.gui is not None:
             self.gui.show_message(text, ok=ok)
 
-    def destroy_node(self) -> None:
+    def close(self) -> None:
         if self.gui is not None:
             self.gui.stop()
             self.gui = None
         self._poll_node.destroy_node()
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``gui_bridge_node`` (``ros2 run ltsc_gui_bridge gui_bridge_node``)."""
-    rclpy.init(args=args)
-    node: GuiBridgeNode | None = None
-    code = 0
-    try:
-        node = GuiBridgeNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (GuiStartError, ParameterError, ParameterException, LtscError) as exc:
-        print(f"gui_bridge_node: {exc}", file=sys.stderr, flush=True)
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(GuiBridgeNode, args)
 
 
 if __name__ == "__main__":

@@ -63,6 +63,35 @@ def marker_array_from_specs(
     return array
 
 
+class MarkerArrayBuilder:
+    """:func:`marker_array_from_specs` that reuses the message of a spec that did not change.
+
+    Building Marker messages is the costly part of a 30 Hz marker stream (the cone alone is
+    144 points); obstacles, target and records rarely change, so their messages are kept
+    from one array to the next (only the stamp is refreshed).
+    """
+
+    def __init__(self, frame_id: str) -> None:
+        self._frame_id = frame_id
+        self._cache: dict[MarkerSpec, Marker] = {}
+
+    def build(self, specs: Sequence[MarkerSpec], stamp: Time) -> MarkerArray:
+        cache: dict[MarkerSpec, Marker] = {}
+        markers = []
+        for spec in specs:
+            marker = self._cache.get(spec)
+            if marker is None:
+                marker = marker_from_spec(spec, frame_id=self._frame_id, stamp=stamp)
+            marker.header.stamp = stamp
+            cache[spec] = marker
+            markers.append(marker)
+        self._cache = cache
+        clear = Marker(action=Marker.DELETEALL)
+        clear.header.frame_id = self._frame_id
+        clear.header.stamp = stamp
+        return MarkerArray(markers=[clear, *markers])
+
+
 def status_view_from_messages(
     status: ControllerStatus | None,
     buttons: ButtonState | None,

@@ -11,6 +11,7 @@ as in ROS messages; colours are RGBA in 0..1.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -207,6 +208,13 @@ def cone_mesh(
     return vertices, np.asarray(faces, dtype=np.int32)
 
 
+@functools.cache
+def _cone_triangle_points() -> tuple[tuple[float, float, float], ...]:
+    """The default cone as a triangle list (three points per face), built once."""
+    vertices, faces = cone_mesh()
+    return tuple(_tuple3(vertices[k]) for face in faces for k in face)
+
+
 def _tuple3(v: npt.ArrayLike) -> tuple[float, float, float]:
     a = np.asarray(v, dtype=np.float64).reshape(3)
     return (float(a[0]), float(a[1]), float(a[2]))
@@ -236,8 +244,7 @@ def build_markers(scene: SceneData, *, record_axes_length: float = 0.06) -> list
             )
         )
     if scene.target is not None:
-        vertices, faces = cone_mesh()
-        points = tuple(_tuple3(vertices[k]) for face in faces for k in face)
+        points = _cone_triangle_points()
         reached = status.controller_alive and status.target_reached
         markers.append(
             MarkerSpec(

@@ -1,15 +1,20 @@
 """Parameters of the GUI bridge, declared once (defaults, units, bounds).
 
-The node declares them from :class:`GuiBridgeParams` and ``config/gui_bridge.yaml`` lists
-the same defaults (a test checks both agree).
+The node declares them from :class:`GuiBridgeParams`; ``config/gui_bridge.yaml`` lists the
+same defaults (``python -m ltsc_gui_bridge.params`` rewrites it; a test checks both agree).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import textwrap
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from ltsc_control.core.params import param, validate_fields
+import yaml
+from ltsc_control.core.params import describe, param, validate_fields
 from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
 
 _TWO_PI = 2.0 * math.pi
@@ -35,10 +40,10 @@ class GuiBridgeParams:
         maximum=1.0,
     )
     scenario_file: str = param(
-        "",
+        "package://ltsc_control/scenarios/paper.yaml",  # the controller's default too
         unit="",
-        description="scenario YAML whose obstacles and target are drawn; empty: the "
-        "default scenario of ltsc_control (scenarios/paper.yaml)",
+        description="scenario YAML whose obstacles and target are drawn (the controller's "
+        "scenario_file); package://<pkg>/<path> is looked up in the package; empty: none",
     )
     visualization_rate: float = param(
         30.0,
@@ -162,3 +167,47 @@ class GuiBridgeParams:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+
+
+NODE_NAME = "gui_bridge"
+CONFIG_FILE = Path(__file__).resolve().parents[1] / "config" / "gui_bridge.yaml"
+
+
+def _yaml_value(value: Any) -> str:
+    if isinstance(value, tuple):
+        value = [float(v) for v in value]
+    text: str = yaml.safe_dump(value, default_flow_style=True, width=1000).strip()
+    return text.removesuffix("...").strip()
+
+
+def render_defaults_yaml() -> str:
+    """The defaults file: one commented key per parameter, ``/**/gui_bridge`` node key."""
+    lines = [
+        "# gui_bridge_node: every parameter with its default (declared once in",
+        "# ltsc_gui_bridge/params.py; tests/gui/test_gui_params.py checks that both agree).",
+        "#   ros2 run ltsc_gui_bridge gui_bridge_node --ros-args --params-file gui_bridge.yaml",
+        f"# '/**/{NODE_NAME}' matches the node in any namespace (ltsc launch uses /ltsc).",
+        f"/**/{NODE_NAME}:",
+        "  ros__parameters:",
+    ]
+    for info in describe(GuiBridgeParams):
+        text = info.description + (f" [{info.unit}]" if info.unit else "")
+        if info.equation:
+            text += f"; {info.equation}"
+        lines += textwrap.wrap(text, 92, initial_indent="    # ", subsequent_indent="    # ")
+        lines.append(f"    {info.name}: {_yaml_value(info.default)}")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Rewrite config/gui_bridge.yaml from the declarations."""
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("--output", type=Path, default=CONFIG_FILE)
+    args = parser.parse_args(argv)
+    args.output.write_text(render_defaults_yaml(), encoding="utf-8")
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -6,17 +6,13 @@ reads it into the plain types of :mod:`ltsc_gui_bridge.markers`.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-from ltsc_control.core.errors import ScenarioError
 from ltsc_control.core.scenario import Scenario, load_scenario
-from ltsc_control.resources import ResourceNotFoundError, resource_path
 
 from ltsc_gui_bridge.markers import Obstacle, TargetPose
-
-DEFAULT_SCENARIO = "scenarios/paper.yaml"  # in ltsc_control's share folder
 
 
 @dataclass(frozen=True)
@@ -46,18 +42,6 @@ def view_of(scenario: Scenario, path: str = "") -> ScenarioView:
     )
 
 
-def load_scenario_view(path: str) -> ScenarioView:
-    """Load ``path``, or the default scenario (``scenarios/paper.yaml``) for an empty path.
-
-    Raises ScenarioError naming the file and the field.
-    """
-    file = Path(path).expanduser() if path else default_scenario_file()
-    return view_of(load_scenario(file), str(file))
-
-
-def default_scenario_file() -> Path:
-    """``ltsc_control``'s paper scenario (checkout or share folder)."""
-    try:
-        return resource_path("ltsc_control", DEFAULT_SCENARIO)
-    except ResourceNotFoundError as exc:
-        raise ScenarioError(f"scenario_file: empty and no default scenario: {exc}") from exc
+def load_scenario_view(path: str | os.PathLike[str]) -> ScenarioView:
+    """Load the scenario file ``path``; raises ScenarioError naming the file and the field."""
+    return view_of(load_scenario(path), str(path))

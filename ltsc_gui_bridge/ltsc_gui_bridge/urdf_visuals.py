@@ -1,9 +1,10 @@
-"""The visual geometry of a URDF made of primitives (cylinder, sphere, box), per link.
+"""A URDF made of primitives, for drawing: per-link visuals and the joint tree.
 
-The browser scene draws each link's primitives in the link frame and moves the link frames
-with the poses the controller's own kinematics (pinocchio) computes, so the drawing and the
-controller can never disagree about the model. Meshes are not supported: the iiwa models of
-``ltsc_control.core.robot_model`` are built from primitives only.
+The browser scene nests one frame per link as in the URDF tree (``/robot/<root>/<child>/…``)
+and draws each link's primitives (cylinder, sphere, box) in its frame; a joint angle then
+changes one frame's rotation only (a test checks the tree against the controller's pinocchio
+kinematics). Meshes are not supported: the iiwa models of ``ltsc_control.core.robot_model``
+are built from primitives only.
 """
 
 from __future__ import annotations
@@ -134,3 +135,106 @@ def parse_link_visuals(urdf_xml: str) -> list[LinkVisual]:
                 )
             )
     return visuals
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """A joint of the URDF tree: the child link's frame in the parent link's frame.
+
+    kind: "revolute", "continuous" or "fixed" (prismatic joints are not drawn here).
+    position (3,) m and rotation (3, 3): the joint origin; axis (3,): unit rotation axis in
+    the joint frame. At angle q the child frame is origin · Rot(axis, q).
+    """
+
+    name: str
+    kind: str
+    parent: str
+    child: str
+    position: tuple[float, float, float]
+    rotation: FloatArray
+    axis: tuple[float, float, float]
+
+    def child_rotation(self, angle: float) -> FloatArray:
+        """Rotation of the child frame in the parent frame at joint angle ``angle`` (rad)."""
+        if self.kind == "fixed":
+            return self.rotation
+        return self.rotation @ axis_angle_rotation(self.axis, angle)
+
+
+def axis_angle_rotation(axis: tuple[float, float, float], angle: float) -> FloatArray:
+    """Rodrigues' formula: rotation by ``angle`` (rad) about the unit ``axis``."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    rotation: FloatArray = np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+    return rotation
+
+
+def parse_joints(urdf_xml: str) -> list[UrdfJoint]:
+    """The joints of the URDF in document order; raises UrdfVisualError for others."""
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError as exc:
+        raise UrdfVisualError(f"robot description is not valid XML: {exc}") from None
+    joints = []
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name", ""), joint.get("type", "")
+        if kind not in ("revolute", "continuous", "fixed"):
+            raise UrdfVisualError(f"joint {name!r}: type {kind!r} is not drawn (revolute, fixed)")
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is None or child is None:
+            raise UrdfVisualError(f"joint {name!r}: needs a parent and a child link")
+        origin = joint.find("origin")
+        xyz = _floats(origin.get("xyz", "0 0 0") if origin is not None else "0 0 0", 3, name)
+        rpy = _floats(origin.get("rpy", "0 0 0") if origin is not None else "0 0 0", 3, name)
+        axis_element = joint.find("axis")
+        axis = _floats(
+            axis_element.get("xyz", "1 0 0") if axis_element is not None else "1 0 0",
+            3,
+            f"joint {name!r} axis",
+        )
+        norm = float(np.linalg.norm(axis))
+        if kind != "fixed" and norm < 1e-9:
+            raise UrdfVisualError(f"joint {name!r}: zero rotation axis")
+        unit = tuple(v / norm for v in axis) if norm > 0 else (1.0, 0.0, 0.0)
+        joints.append(
+            UrdfJoint(
+                name=name,
+                kind=kind,
+                parent=parent.get("link", ""),
+                child=child.get("link", ""),
+                position=(xyz[0], xyz[1], xyz[2]),
+                rotation=rpy_to_rotation(rpy),
+                axis=(unit[0], unit[1], unit[2]),
+            )
+        )
+    return joints
+
+
+def root_link(joints: list[UrdfJoint]) -> str:
+    """The one link that is no joint's child; raises UrdfVisualError otherwise."""
+    children = {j.child for j in joints}
+    roots = sorted({j.parent for j in joints} - children)
+    if len(roots) != 1:
+        raise UrdfVisualError(f"robot description: expected one root link, found {roots}")
+    return roots[0]
+
+
+def link_paths(joints: list[UrdfJoint], root: str) -> dict[str, str]:
+    """Scene-tree path of every link below ``root``: ``/robot/<root>/<child>/…``.
+
+    Nesting the links as in the URDF makes a joint change a single rotation update.
+    Raises UrdfVisualError if a link is reached twice (not a tree).
+    """
+    children: dict[str, list[UrdfJoint]] = {}
+    for joint in joints:
+        children.setdefault(joint.parent, []).append(joint)
+    paths = {root: f"/robot/{root}"}
+    stack = [root]
+    while stack:
+        link = stack.pop()
+        for joint in children.get(link, []):
+            if joint.child in paths:
+                raise UrdfVisualError(f"link {joint.child!r} has two parents: not a tree")
+            paths[joint.child] = f"{paths[link]}/{joint.child}"
+            stack.append(joint.child)
+    return paths

@@ -6,18 +6,19 @@ connected browser in sync. This module knows no ROS: the node feeds it snapshots
 receives what the person does as :class:`GuiAction` items through ``on_action`` (called
 on viser's threads: the callee must only enqueue) and through :class:`HandleGrip`.
 
-Layout. Scene: the robot drawn from its URDF primitives at the link poses of the
-controller's kinematics, obstacles as red spheres, the target as a cone (pink, green when
+Layout. Scene: the robot drawn from its URDF primitives in the URDF's link tree,
+obstacles as red spheres, the target as a cone (pink, green when
 reached), recorded poses as small frames, the tip trail, and the virtual handle: a
 transform gizmo at its rest pose with a knob; dragging it (arrows: translate, rings:
 rotate) pushes the robot like the real handle; letting go springs it back to rest.
 Panel: status table, the red and green handle buttons, the mode selector, the virtual
-handle's live force, scenario loading, records (clear / save / load), last message.
+handle's live force, scenario loading, records (clear / save / load), the last result.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import socket
 import threading
 from collections.abc import Callable, Mapping, Sequence
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import viser
+from ltsc_control.core.errors import LtscError
 
 from ltsc_gui_bridge.markers import (
     MODE_NAMES,
@@ -42,7 +44,7 @@ from ltsc_gui_bridge.markers import (
     mode_label,
 )
 from ltsc_gui_bridge.rotations import rotation_to_wxyz
-from ltsc_gui_bridge.urdf_visuals import LinkVisual
+from ltsc_gui_bridge.urdf_visuals import LinkVisual, UrdfJoint, link_paths, root_link
 from ltsc_gui_bridge.virtual_handle import HandleGrip, HandleSpring
 
 FloatArray = npt.NDArray[np.float64]
@@ -52,14 +54,16 @@ CAMERA_POSITION = (1.75, -1.55, 1.2)
 CAMERA_LOOK_AT = (0.3, -0.1, 0.45)
 CAMERA_FOV = float(np.deg2rad(50.0))  # vertical field of view (rad)
 
+JOINT_DRAW_TOLERANCE = 1e-4  # rad: smaller joint changes are not redrawn (< 0.2 mm at the tip)
 COLLISION_RGB = (255, 25, 25)  # robot links while the arm is in collision
 HANDLE_KNOB_RGB = (50, 50, 64)
 RECORD_AXES_LENGTH = 0.06  # m (the markers use the node parameter; this is the fallback)
 
+RECORD_ACTIONS = ("Clear", "Save", "Load")  # state/clear, state/save, state/load
 MODE_OPTIONS = tuple(MODE_NAMES[m] for m in sorted(MODE_NAMES))  # "null space", "naive", "learned"
 
 
-class GuiStartError(RuntimeError):
+class GuiStartError(LtscError):
     """The browser GUI cannot be served (port in use, bad address)."""
 
 
@@ -119,6 +123,7 @@ class WebGui:
         host: str,
         port: int,
         visuals: Sequence[LinkVisual],
+        joints: Sequence[UrdfJoint],
         spring: HandleSpring,
         handle_scale: float,
         on_action: Callable[[GuiAction], None],
@@ -170,23 +175,31 @@ class WebGui:
         self._server.initial_camera.look_at = CAMERA_LOOK_AT
         self._server.initial_camera.fov = CAMERA_FOV
         scene.add_grid("/floor", width=3.0, height=3.0, cell_size=0.1, section_size=0.5)
-        self._build_robot(visuals)
+        self._build_robot(visuals, joints)
         self._build_handle(handle_scale)
         self._build_panel()
         self._server.on_client_disconnect(self._on_disconnect)
 
     # --- scene -------------------------------------------------------------------------
 
-    def _build_robot(self, visuals: Sequence[LinkVisual]) -> None:
+    def _build_robot(self, visuals: Sequence[LinkVisual], joints: Sequence[UrdfJoint]) -> None:
         scene = self._server.scene
+        paths = link_paths(list(joints), root_link(list(joints)))
         self._link_frames: dict[str, Any] = {}
+        for link, path in paths.items():
+            self._link_frames[link] = scene.add_frame(path, show_axes=False)
+        self._joints = [j for j in joints if j.kind != "fixed" and j.child in paths]
+        self._joint_angles: dict[str, float] = {}
+        for joint in joints:  # every child frame at its joint origin, angle 0
+            frame = self._link_frames.get(joint.child)
+            if frame is not None:
+                frame.position = joint.position
+                frame.wxyz = rotation_to_wxyz(joint.child_rotation(0.0))
         self._link_shapes: list[tuple[Any, tuple[int, int, int]]] = []
         for k, visual in enumerate(visuals):
-            frame = self._link_frames.get(visual.link)
-            if frame is None:
-                frame = scene.add_frame(f"/robot/{visual.link}", show_axes=False)
-                self._link_frames[visual.link] = frame
-            name = f"/robot/{visual.link}/visual_{k}"
+            if visual.link not in paths:
+                continue
+            name = f"{paths[visual.link]}/visual_{k}"
             color = _rgb(visual.rgba)
             position, wxyz = visual.position, visual.wxyz
             shape: Any
@@ -216,7 +229,7 @@ class WebGui:
         scene.add_icosphere(
             "/handle_rest", radius=0.012, color=(150, 150, 150), position=tuple(rest_p)
         )
-        scene.add_label("/handle_rest/label", "virtual handle: drag me", position=(0.0, 0.0, -0.12))
+        scene.add_label("/handle_rest/label", "virtual handle: drag me", position=(0.0, 0.0, -0.16))
         self._gizmo = scene.add_transform_controls(
             "/handle",
             scale=handle_scale,
@@ -247,16 +260,19 @@ class WebGui:
         if self.grip.release_client(client.client_id):
             self.release_handle()
 
-    def set_robot(self, placements: Mapping[str, tuple[FloatArray, FloatArray]]) -> None:
-        """Move the link frames to ``placements`` (link → (position (3,), rotation (3, 3)))."""
+    def set_robot(self, angles: Mapping[str, float]) -> None:
+        """Turn the joints to ``angles`` (joint name → rad); only joints that moved more than
+        JOINT_DRAW_TOLERANCE are sent (each frame update costs the browser and this thread)."""
         with self._server.atomic():
-            for link, frame in self._link_frames.items():
-                placement = placements.get(link)
-                if placement is None:
+            for joint in self._joints:
+                angle = angles.get(joint.name)
+                if angle is None or not math.isfinite(angle):
                     continue
-                position, rotation = placement
-                frame.position = np.asarray(position, dtype=np.float64)
-                frame.wxyz = rotation_to_wxyz(rotation)
+                shown = self._joint_angles.get(joint.name)
+                if shown is not None and abs(angle - shown) <= JOINT_DRAW_TOLERANCE:
+                    continue
+                self._joint_angles[joint.name] = angle
+                self._link_frames[joint.child].wxyz = rotation_to_wxyz(joint.child_rotation(angle))
 
     def set_scene(self, scene: SceneData) -> None:
         """Draw obstacles, target, records and trail of ``scene`` (only what changed)."""
@@ -359,7 +375,7 @@ class WebGui:
         segments = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if self._trail_handle is None:
             self._trail_handle = self._server.scene.add_line_segments(
-                "/trail", segments, colors=_rgb(TRAIL_RGBA), thickness=0.004
+                "/trail", segments, colors=_rgb(TRAIL_RGBA), thickness=0.008
             )
         else:
             self._trail_handle.points = segments
@@ -410,21 +426,19 @@ class WebGui:
             self._records_path = gui.add_text(
                 "Records file", "", hint="empty: the state node's library file"
             )
-            clear = gui.add_button("Clear records")
-            save = gui.add_button("Save records")
-            load = gui.add_button("Load records")
-        clear.on_click(lambda _e: self._on_action(GuiAction("clear_records")))
-        save.on_click(
-            lambda _e: self._on_action(
-                GuiAction("save_records", path=self._records_path.value.strip())
-            )
-        )
-        load.on_click(
-            lambda _e: self._on_action(
-                GuiAction("load_records", path=self._records_path.value.strip())
-            )
-        )
+            records = gui.add_button_group("Library", RECORD_ACTIONS)
+        records.on_click(self._on_records)
         self._message_md = gui.add_markdown("")
+
+    def _on_records(self, event: viser.GuiEvent[Any]) -> None:
+        action = str(event.target.value)  # the clicked button of the group
+        path = self._records_path.value.strip()
+        if action == "Clear":
+            self._on_action(GuiAction("clear_records"))
+        elif action == "Save":
+            self._on_action(GuiAction("save_records", path=path))
+        elif action == "Load":
+            self._on_action(GuiAction("load_records", path=path))
 
     def _on_mode(self, event: viser.GuiEvent[Any]) -> None:
         if event.client is None:  # set from Python to mirror the status: not a request
@@ -467,7 +481,7 @@ class WebGui:
 
     def show_message(self, text: str, *, ok: bool) -> None:
         """The result of an action: in the panel, and as a notification in every browser."""
-        self._message_md.content = f"{'✅' if ok else '⚠️'} {text}"
+        self._message_md.content = f"{'**done**' if ok else '**failed**'}: {markdown_escape(text)}"
         for client in list(self._server.get_clients().values()):
             with contextlib.suppress(Exception):  # a client that is just leaving
                 client.add_notification(
@@ -488,6 +502,11 @@ class WebGui:
 
     def stop(self) -> None:
         self._server.stop()
+
+
+def markdown_escape(text: str) -> str:
+    """``text`` shown literally in a markdown block (paths and messages contain ``_``, ``*``)."""
+    return "".join("\\" + c if c in "\\`*_{}[]<>()#+-.!|~" else c for c in text)
 
 
 def status_markdown(status: StatusView) -> str:

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.params import from_mapping, to_mapping
-from ltsc_gui_bridge.params import GuiBridgeParams
+from ltsc_gui_bridge.params import CONFIG_FILE, GuiBridgeParams, render_defaults_yaml
 
 YAML = Path(__file__).resolve().parents[2] / "ltsc_gui_bridge" / "config" / "gui_bridge.yaml"
 NODE_KEY = "/**/gui_bridge"
@@ -27,6 +27,24 @@ def test_yaml_equals_the_declared_defaults():
 
 def test_yaml_values_validate():
     assert from_mapping(GuiBridgeParams, _file_values()) == GuiBridgeParams()
+
+
+def test_yaml_is_what_the_generator_writes():
+    assert CONFIG_FILE.resolve() == YAML.resolve()
+    assert YAML.read_text(encoding="utf-8") == render_defaults_yaml()
+
+
+@pytest.mark.ros
+def test_scenario_and_model_defaults_are_the_controllers():
+    from ltsc_control.core.controller import ControllerParams
+    from ltsc_control.nodes.controller_node import ControllerNodeParams
+
+    ours, controller = GuiBridgeParams(), ControllerParams()
+    assert ours.scenario_file == ControllerNodeParams().scenario_file
+    assert (ours.robot_variant, ours.endoscope_length) == (
+        controller.robot_variant,
+        controller.endoscope_length,
+    )
 
 
 @pytest.mark.parametrize(

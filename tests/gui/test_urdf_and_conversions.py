@@ -99,3 +99,80 @@ def test_status_view_from_messages():
     silent = status_view_from_messages(status, None, controller_alive=False)
     assert not silent.controller_alive and not silent.buttons_known
     assert silent.recorded_count == 0
+
+
+def test_marker_array_builder_reuses_unchanged_markers_with_a_fresh_stamp():
+    from builtin_interfaces.msg import Time
+    from ltsc_gui_bridge.marker_conversions import MarkerArrayBuilder
+
+    scene = SceneData(
+        obstacles=(Obstacle((0.1, 0.2, 0.3), 0.05),),
+        target=TargetPose(np.zeros(3), np.eye(3)),
+        status=StatusView(controller_alive=True),
+    )
+    builder = MarkerArrayBuilder("iiwa_link_0")
+    first = builder.build(build_markers(scene), Time(sec=1))
+    reached = SceneData(
+        obstacles=scene.obstacles,
+        target=scene.target,
+        status=StatusView(controller_alive=True, target_reached=True),
+    )
+    second = builder.build(build_markers(reached), Time(sec=2))
+    by_ns_1 = {m.ns: m for m in first.markers[1:]}
+    by_ns_2 = {m.ns: m for m in second.markers[1:]}
+    assert by_ns_2["obstacles"] is by_ns_1["obstacles"]  # unchanged: the same message
+    assert by_ns_2["obstacles"].header.stamp.sec == 2
+    assert by_ns_2["target"] is not by_ns_1["target"]  # colour changed: rebuilt
+    assert by_ns_2["target"].color.g > 0.7
+    assert second.markers[0].action == Marker.DELETEALL and second.markers[0].header.stamp.sec == 2
+    expected = marker_array_from_specs(
+        build_markers(reached), frame_id="iiwa_link_0", stamp=Time(sec=2)
+    )
+    assert second == expected
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_joint_tree_poses_equal_the_controllers_kinematics(variant):
+    from ltsc_control.core.kinematics import RobotKinematics
+    from ltsc_gui_bridge.urdf_visuals import link_paths, parse_joints, root_link
+
+    urdf = build_urdf(variant)
+    joints = parse_joints(urdf)
+    root = root_link(joints)
+    assert root == "iiwa_link_0"
+    paths = link_paths(joints, root)
+    assert paths["endoscope_tip"].startswith("/robot/iiwa_link_0/iiwa_link_1/")
+    kinematics = RobotKinematics.from_urdf(urdf)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(kinematics.q_min, kinematics.q_max)
+        angles = dict(zip(kinematics.joint_names, q, strict=True))
+        poses = {root: (np.zeros(3), np.eye(3))}
+        for joint in joints:  # document order is parent before child here
+            p_parent, R_parent = poses[joint.parent]
+            R_local = joint.child_rotation(angles.get(joint.name, 0.0))
+            poses[joint.child] = (
+                p_parent + R_parent @ np.array(joint.position),
+                R_parent @ R_local,
+            )
+        expected = kinematics.frame_placements(q)
+        for link, (p, R) in poses.items():
+            assert p == pytest.approx(expected[link][0], abs=1e-9), link
+            assert pytest.approx(expected[link][1], abs=1e-9) == R, link
+
+
+def test_joint_parsing_refuses_what_it_cannot_draw():
+    from ltsc_gui_bridge.urdf_visuals import link_paths, parse_joints
+
+    prismatic = (
+        '<robot name="r"><joint name="s" type="prismatic"><parent link="a"/>'
+        '<child link="b"/></joint></robot>'
+    )
+    with pytest.raises(UrdfVisualError, match=r"joint 's'.*prismatic"):
+        parse_joints(prismatic)
+    two_parents = (
+        '<robot name="r"><joint name="j1" type="fixed"><parent link="a"/><child link="c"/>'
+        '</joint><joint name="j2" type="fixed"><parent link="a"/><child link="c"/></joint></robot>'
+    )
+    with pytest.raises(UrdfVisualError, match="two parents"):
+        link_paths(parse_joints(two_parents), "a")

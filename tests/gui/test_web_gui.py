@@ -79,5 +79,14 @@ def test_node_exits_with_a_clear_message_when_its_port_is_taken():
             text=True,
             timeout=60,
         )
-    assert result.returncode == 1, result.stderr
-    assert f"gui_port: cannot listen on 127.0.0.1:{port}" in result.stderr
+    assert result.returncode == 2, result.stderr  # the start-up error status of ltsc nodes
+    assert f"gui_bridge: cannot start: gui_port: cannot listen on 127.0.0.1:{port}" in (
+        result.stderr
+    )
+
+
+def test_messages_are_shown_literally_in_markdown():
+    from ltsc_gui_bridge.web_gui import markdown_escape
+
+    escaped = markdown_escape("save records: 2 records, /tmp/a_b/*x*.yaml [1]")
+    assert escaped == r"save records: 2 records, /tmp/a\_b/\*x\*\.yaml \[1\]"
