@@ -20,7 +20,7 @@ setup(
     zip_safe=True,
     maintainer="ltsc maintainers",
     maintainer_email="maintainers@ltsc.example.org",
-    description="Learned task space control: core, controller and state nodes, launcher, bag tools.",
+    description="Learned task space control: core, controller and state nodes, launcher, bags.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
