@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -53,9 +54,9 @@ def _referenced_types(typestore: Typestore, msgtype: str) -> set[str]:
         if nodetype == Nodetype.NAME:
             found.add(str(detail))
         elif nodetype in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-            (inner_type, inner), *_ = detail
-            if inner_type == Nodetype.NAME:
-                found.add(str(inner))
+            element: Any = detail[0]  # ((element nodetype, element type), length)
+            if element[0] == Nodetype.NAME:
+                found.add(str(element[1]))
     return found
 
 
