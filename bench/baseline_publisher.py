@@ -11,6 +11,9 @@ Two ways, as the controller could do it:
   velocity = 1e-3 · the latest ``handle/wrench`` force x, received by an EventsExecutor
   in the main thread (as the controller node does), so it has the controller's plumbing
   without its control work.
+- ``--mode echo_poll``: the same, but the loop thread takes the latest ``handle/wrench``
+  itself each cycle (a raw subscription on a node no executor spins), so no executor
+  thread wakes for the 1 kHz input: the change proposed to the controller node.
 
 Each cycle stamps ``header.stamp`` with the node clock and publishes a 7-joint JointState
 on ``joint_states`` (relative name: namespace with ``--ros-args -r __ns:=/x``). The loop's
@@ -23,6 +26,7 @@ import argparse
 import json
 import os
 import signal
+import struct
 import sys
 import threading
 import time
@@ -44,6 +48,14 @@ def _set_fifo(priority: int) -> str:
     return f"SCHED_FIFO {priority}"
 
 
+def wrench_force_x(cdr: bytes) -> float:
+    """``wrench.force.x`` of a serialised geometry_msgs/WrenchStamped (little-endian CDR)."""
+    (length,) = struct.unpack_from("<I", cdr, 12)  # header.frame_id, after the stamp
+    offset = (12 + length + 7) & ~7  # relative to the end of the 4-byte encapsulation
+    (force_x,) = struct.unpack_from("<d", cdr, 4 + offset)
+    return float(force_x)
+
+
 def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -53,7 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     args_in = sys.argv if argv is None else argv
     non_ros = rclpy.utilities.remove_ros_args(args_in)[1:]
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--mode", choices=("thread", "timer", "echo"), default="thread")
+    parser.add_argument(
+        "--mode", choices=("thread", "timer", "echo", "echo_poll"), default="thread"
+    )
     parser.add_argument("--rate", type=float, default=1000.0, help="Hz")
     parser.add_argument("--qos-depth", type=int, default=10)
     parser.add_argument("--fifo-priority", type=int, default=0, help="0: SCHED_OTHER")
@@ -66,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.setswitchinterval(args.switch_interval)
     rclpy.init(args=args_in)
     node = rclpy.create_node("baseline_publisher")
-    topic = "joint_command" if args.mode == "echo" else "joint_states"
+    echo = args.mode in ("echo", "echo_poll")
+    topic = "joint_command" if echo else "joint_states"
     publisher = node.create_publisher(JointState, topic, QoSProfile(depth=args.qos_depth))
     message = JointState()
     message.name = JOINT_NAMES
@@ -87,10 +102,30 @@ def main(argv: list[str] | None = None) -> int:
             latest_force[0] = msg.wrench.force.x
 
         node.create_subscription(WrenchStamped, "handle/wrench", on_wrench, qos_profile_sensor_data)
+    take: Any = None
+    if args.mode == "echo_poll":  # the loop takes the latest wrench itself: no executor
+        from geometry_msgs.msg import WrenchStamped
+        from rclpy.qos import qos_profile_sensor_data
+
+        input_node = rclpy.create_node("baseline_input")  # never spun by an executor
+        input_sub = input_node.create_subscription(
+            WrenchStamped, "handle/wrench", lambda _m: None, qos_profile_sensor_data, raw=True
+        )
+
+        def take() -> None:
+            handle = input_sub.handle
+            while True:
+                with handle:
+                    taken = handle.take_message(WrenchStamped, True)
+                if taken is None:
+                    return
+                latest_force[0] = wrench_force_x(taken[0])
 
     def cycle() -> None:
         cycle_starts.append(time.perf_counter_ns())
-        if args.mode == "echo":
+        if take is not None:
+            take()
+        if echo:
             message.velocity = [1e-3 * latest_force[0]] + [0.0] * 6
         message.header.stamp = clock.now().to_msg()
         publisher.publish(message)
@@ -122,6 +157,12 @@ def main(argv: list[str] | None = None) -> int:
             worker = threading.Thread(target=loop, name="publish_loop", daemon=True)
             worker.start()
             while not stop.wait(0.2):  # nothing to spin: the process only publishes
+                pass
+            worker.join(timeout=2.0)
+        elif args.mode == "echo_poll":
+            worker = threading.Thread(target=loop, name="publish_loop", daemon=True)
+            worker.start()
+            while not stop.wait(0.2):  # nothing to spin: the loop takes its input
                 pass
             worker.join(timeout=2.0)
         elif args.mode == "echo":  # as the controller node: EventsExecutor.spin_once loop

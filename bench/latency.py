@@ -229,7 +229,24 @@ def main(argv: list[str] | None = None) -> int:
 
     ltsc = benchgraph.VENV_BIN / "ltsc"
     echo_ns = f"/{NAMESPACE}_echo"
+    poll_ns = f"/{NAMESPACE}_echo_poll"
     phases = {
+        "baseline_echo_poll": (
+            [
+                sys.executable,
+                str(benchlib.BENCH_DIR / "baseline_publisher.py"),
+                "--mode",
+                "echo_poll",
+                "--fifo-priority",
+                "10",
+                "--switch-interval",
+                "0.0002",
+                "--ros-args",
+                "-r",
+                f"__ns:={poll_ns}",
+            ],
+            poll_ns,
+        ),
         "baseline_echo": (
             [
                 sys.executable,
@@ -285,13 +302,15 @@ def main(argv: list[str] | None = None) -> int:
 
     controller = results["controller"]["end_to_end_ms"]
     echo = results["baseline_echo"]["end_to_end_ms"]
+    poll = results["baseline_echo_poll"]["end_to_end_ms"]
     report = Report("latency", args.quick)
     report.figures = {
         "unit": "ms",
         "measured_to": "DDS reception of the joint_command in the bench process (rmw "
         "received_timestamp), from the time just before the push was published",
         "baseline": "baseline_publisher.py --mode echo: the controller's threads and QoS, "
-        "velocity = 1e-3 · force x, no control work",
+        "velocity = 1e-3 · force x, no control work; --mode echo_poll: the loop takes the "
+        "wrench itself (no executor for the input)",
         **results,
     }
     report.targets = [
@@ -301,7 +320,8 @@ def main(argv: list[str] | None = None) -> int:
             2.0,
             "ms",
             note=f"p50 {controller['median']:.3f} ms; echo baseline p50 "
-            f"{echo['median']:.3f} / p99 {echo['p99']:.3f} ms",
+            f"{echo['median']:.3f} / p99 {echo['p99']:.3f} ms; polling echo "
+            f"{poll['median']:.3f} / {poll['p99']:.3f} ms",
         )
     ]
     print_targets(report.targets)

@@ -12,7 +12,9 @@ Phases, one after the other in the same run (fresh ROS domain, discovery on this
 3. baseline, second half (so the baseline brackets the graph run in time);
 4. decomposition: the same loop as ``--mode echo`` with the handle simulator streaming
    handle/wrench into it at 1 kHz (received by an EventsExecutor in the main thread, as
-   the controller does): the controller's plumbing without its control work;
+   the controller does): the controller's plumbing without its control work; and
+   ``--mode echo_poll``, where the loop takes the wrench itself (no executor wakes up
+   for it): the change proposed to the controller node;
 5. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
 
 Measured in this process for every phase, from ``joint_states`` (a reliable raw
@@ -176,7 +178,7 @@ def run_baseline(
 
     stats_path = log_dir / f"baseline_{tag}.json"
     namespace = f"/{NAMESPACE}_{tag}"
-    topic = "joint_command" if mode == "echo" else "joint_states"
+    topic = "joint_command" if mode.startswith("echo") else "joint_states"
     recorder = StampRecorder(
         session.poll_node,
         JointState,
@@ -204,7 +206,7 @@ def run_baseline(
     try:
         if not recorder.first.wait(START_TIMEOUT):
             raise RuntimeError(f"baseline {tag}: no {topic}:\n{child.log_tail()}")
-        if mode == "echo":
+        if mode.startswith("echo"):
             sensor = start_sensor(session, namespace, log_dir)
         children = [child] if sensor is None else [child, sensor]
         figures, load = measure(recorder, seconds, CpuMeter({"baseline": child.pid}), children)
@@ -397,6 +399,7 @@ def main(argv: list[str] | None = None) -> int:
             print("graph done")
             base_b = run_baseline(session, "thread", seconds / 2, log_dir, "thread_b")
             echo = run_baseline(session, "echo", seconds / 2, log_dir, "echo")
+            echo_poll = run_baseline(session, "echo_poll", seconds / 2, log_dir, "echo_poll")
             timer = run_baseline(session, "timer", seconds / 3, log_dir, "timer")
         finally:
             session.close()
@@ -408,6 +411,7 @@ def main(argv: list[str] | None = None) -> int:
         ("controller in full graph", graph),
         ("baseline thread (2nd half)", base_b),
         ("echo + 1 kHz handle input", echo),
+        ("echo_poll + 1 kHz input", echo_poll),
         ("baseline rclpy timer 1 ms", timer),
     ):
         h = fig.get("header_stamp", {})
@@ -460,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
         "baseline_thread_second_half": base_b,
         "baseline_thread": baseline,
         "baseline_echo_with_sensor_input": echo,
+        "baseline_echo_poll_with_sensor_input": echo_poll,
         "baseline_timer": timer,
         "controller_graph": graph,
     }
