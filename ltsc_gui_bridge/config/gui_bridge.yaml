@@ -18,6 +18,9 @@
     trail_length: 400
     # a tip position joins the trail when it is this far from the last one [m]
     trail_min_step: 0.002
+    # a longer tip step between two updates is a jump (set_configuration, scenario reset),
+    # not motion: the trail starts anew [m]
+    trail_max_jump: 0.05
     # length of the axes drawn for each recorded pose [m]
     record_axes_length: 0.06
     # serve the browser GUI (false: ROS topics only, e.g. for RViz)

@@ -121,7 +121,7 @@ class GuiBridgeNode(LtscNode):
         self._joint_index = {name: i for i, name in enumerate(self._kinematics.joint_names)}
         self._q: np.ndarray | None = None
         self._marker_builder = MarkerArrayBuilder(BASE_FRAME)
-        self._trail = TipTrail(p.trail_length, p.trail_min_step)
+        self._trail = TipTrail(p.trail_length, p.trail_min_step, p.trail_max_jump)
         self._scenario = self._load_scenario(p.scenario_file, fatal=True)
         self._records: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
         self._status: ControllerStatus | None = None

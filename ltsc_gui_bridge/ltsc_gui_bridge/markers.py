@@ -304,15 +304,23 @@ def build_markers(scene: SceneData, *, record_axes_length: float = 0.06) -> list
 
 
 class TipTrail:
-    """The last ``length`` tip positions, each at least ``min_step`` m from the one before."""
+    """The last ``length`` tip positions, each at least ``min_step`` m from the one before.
 
-    def __init__(self, length: int, min_step: float) -> None:
+    A step longer than ``max_jump`` m between two pushes is no motion the controller makes
+    (at most 0.035 m/s) but a jump (set_configuration, a scenario reset): the trail starts
+    anew from there instead of drawing a line through space.
+    """
+
+    def __init__(self, length: int, min_step: float, max_jump: float = math.inf) -> None:
         if length < 2:
             raise ValueError(f"trail_length: must be >= 2, got {length}")
         if not min_step >= 0.0:
             raise ValueError(f"trail_min_step: must be >= 0 m, got {min_step}")
+        if not max_jump > min_step:
+            raise ValueError(f"trail_max_jump: must be > trail_min_step, got {max_jump}")
         self._points: deque[FloatArray] = deque(maxlen=length)
         self._min_step = float(min_step)
+        self._max_jump = float(max_jump)
         self.version = 0  # bumps on every change, so a drawer can skip unchanged trails
 
     def push(self, position: npt.ArrayLike) -> bool:
@@ -320,8 +328,12 @@ class TipTrail:
         p = np.asarray(position, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(p)):
             return False
-        if self._points and np.linalg.norm(p - self._points[-1]) < self._min_step:
-            return False
+        if self._points:
+            step = float(np.linalg.norm(p - self._points[-1]))
+            if step < self._min_step:
+                return False
+            if step > self._max_jump:
+                self._points.clear()
         self._points.append(p.copy())
         self.version += 1
         return True

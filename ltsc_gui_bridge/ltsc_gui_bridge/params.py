@@ -65,6 +65,14 @@ class GuiBridgeParams:
         description="a tip position joins the trail when it is this far from the last one",
         minimum=0.0,
     )
+    trail_max_jump: float = param(
+        0.05,
+        unit="m",
+        description="a longer tip step between two updates is a jump (set_configuration, "
+        "scenario reset), not motion: the trail starts anew",
+        minimum=0.0,
+        exclusive_minimum=True,
+    )
     record_axes_length: float = param(
         0.06,
         unit="m",

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import io
 import math
+import re
 import socket
+import time
 from pathlib import Path
 from typing import Any
 
@@ -248,6 +250,11 @@ def test_markers_show_obstacles_target_status_collision_and_the_green_cone(
     assert "mode: naive task space control" in text.text
     assert "red: released" in text.text and "green: released" in text.text
     assert all(m.header.frame_id == "iiwa_link_0" for m in markers.values())
+    # at the visualization rate (30 Hz), not at the controller's 1 kHz
+    start, first = time.monotonic(), fresh.markers.count
+    wait_until(lambda: fresh.markers.count >= first + 15, 10.0, "15 more marker arrays")
+    rate = (fresh.markers.count - first) / (time.monotonic() - start)
+    assert rate < 1.5 * GUI.visualization_rate, f"markers at {rate:.0f} Hz"
 
     # an arm through a sphere: the obstacles are highlighted and the text says so
     reply = fresh.call(
@@ -280,7 +287,6 @@ def test_markers_show_obstacles_target_status_collision_and_the_green_cone(
     r, g, b, _ = _rgba(reached[("target", 0)])
     assert g > 0.7 and r < 0.3  # green
     assert "target reached" in reached[("status", 0)].text
-    assert ("trail", 0) in reached  # the tip jumped: the trail has two points at least
 
 
 # --- the browser -----------------------------------------------------------------------
@@ -435,13 +441,14 @@ def _drag_arrow(page: Any, session: Session, axis: int, what: str) -> np.ndarray
     try:
         for k in range(1, 11):
             page.mouse.move(*(grab + (pull - grab) * k / 10))
+        if axis == 0:  # the panel shows the force pushing along +x, the robot starts moving
+            page.get_by_text(re.compile(r"force \(\+[1-9]\d\.\d, ")).first.wait_for()
+            _screenshot(page, "gui_virtual_handle.png", mouse_free=False)
         moved = wait_until(
             lambda: (d := session.tip() - start)[axis] > 0.015 and tuple(d),
             PAGE_TIMEOUT,
             f"the tip to follow the handle dragged {what}",
         )
-        if axis == 0:
-            _screenshot(page, "gui_virtual_handle.png", mouse_free=False)
     finally:
         page.mouse.up()
     return np.asarray(moved)
@@ -454,6 +461,12 @@ def test_dragging_the_virtual_handle_moves_the_tip_that_way(
     moved = _drag_arrow(page, fresh, axis, what)
     others = np.delete(moved, axis)
     assert np.all(np.abs(others) < 0.3 * moved[axis]), f"tip moved {moved} for a drag {what}"
+    # the motion left a trail in the markers, along the same axis
+    trail = fresh.latest_markers(
+        lambda m: ("trail", 0) in m and len(m[("trail", 0)].points) >= 5, "a tip trail"
+    )[("trail", 0)]
+    points = np.array([[p.x, p.y, p.z] for p in trail.points])
+    assert points[-1, axis] - points[0, axis] > 0.01
     # let go: the handle springs back, a zero wrench follows and the tip stops
     wait_until(
         lambda: (v := fresh.tip_speed()) is not None and v < 0.002,

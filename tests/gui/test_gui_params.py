@@ -35,9 +35,11 @@ def test_yaml_is_what_the_generator_writes():
 
 
 @pytest.mark.ros
-def test_scenario_and_model_defaults_are_the_controllers():
+def test_shared_defaults_are_the_controllers_and_the_handles():
     from ltsc_control.core.controller import ControllerParams
+    from ltsc_control.core.twist import TwistParams
     from ltsc_control.nodes.controller_node import ControllerNodeParams
+    from ltsc_ftsensor_sim.params import FtSensorSimParams
 
     ours, controller = GuiBridgeParams(), ControllerParams()
     assert ours.scenario_file == ControllerNodeParams().scenario_file
@@ -45,6 +47,8 @@ def test_scenario_and_model_defaults_are_the_controllers():
         controller.robot_variant,
         controller.endoscope_length,
     )
+    assert ours.handle_rotation_rpy == TwistParams().handle_rotation_rpy
+    assert ours.handle_frame_id == FtSensorSimParams().frame_id
 
 
 @pytest.mark.parametrize(

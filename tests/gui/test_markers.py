@@ -173,3 +173,15 @@ def test_tip_trail_keeps_min_step_and_length():
     assert len(trail) == 0 and trail.points.shape == (0, 3) and trail.version > version
     with pytest.raises(ValueError, match="trail_length"):
         TipTrail(length=1, min_step=0.0)
+    with pytest.raises(ValueError, match="trail_max_jump"):
+        TipTrail(length=5, min_step=0.01, max_jump=0.01)
+
+
+def test_a_jump_starts_the_trail_anew():
+    trail = TipTrail(length=10, min_step=0.001, max_jump=0.05)
+    for y in (0.0, 0.01, 0.02):
+        trail.push([0.5, y, 0.3])
+    trail.push([0.2, -0.3, 0.6])  # set_configuration: 0.55 m in one update
+    assert trail.points == pytest.approx(np.array([[0.2, -0.3, 0.6]]))
+    trail.push([0.2, -0.29, 0.6])
+    assert len(trail) == 2
