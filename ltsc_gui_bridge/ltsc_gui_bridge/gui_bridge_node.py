@@ -264,8 +264,10 @@ class GuiBridgeNode(LtscNode):
             now = time.monotonic()
             if now - self._last_panel >= STATUS_PANEL_PERIOD:
                 self._last_panel = now
-                self.gui.set_status(status)
-                self.gui.set_handle_wrench(self._wrench)
+                drawn = self._scenario.name if self._scenario is not None else ""
+                self.gui.set_status(status, drawn_scenario=drawn)
+                heard = self._wrench_pub.get_subscription_count() > 0
+                self.gui.set_handle_wrench(self._wrench, heard=heard)
         self._expire_calls()
 
     def _publish_handle(self) -> None:

@@ -447,9 +447,13 @@ class WebGui:
         if mode != self._shown_mode:
             self._on_action(GuiAction("set_mode", value=mode))
 
-    def set_status(self, status: StatusView) -> None:
-        """Refresh the status table, the mode selector and the collision highlight."""
-        text = status_markdown(status)
+    def set_status(self, status: StatusView, *, drawn_scenario: str = "") -> None:
+        """Refresh the status table, the mode selector and the collision highlight.
+
+        drawn_scenario: the name of the scenario the scene shows (flagged if it is not the
+        controller's).
+        """
+        text = status_markdown(status, drawn_scenario=drawn_scenario)
         if text != self._last_status_text:
             self._last_status_text = text
             self._status_md.content = text
@@ -469,12 +473,19 @@ class WebGui:
         if self._shown_mode in MODE_NAMES:
             self._mode.value = MODE_NAMES[self._shown_mode]  # type: ignore[misc]
 
-    def set_handle_wrench(self, wrench: npt.ArrayLike) -> None:
+    def set_handle_wrench(self, wrench: npt.ArrayLike, *, heard: bool = True) -> None:
+        """Show the wrench the virtual handle applies; ``heard``: someone subscribes to it
+        (else the handle simulator is not reading the topic and the handle has no effect)."""
         w = np.asarray(wrench, dtype=np.float64).reshape(6)
         text = (
             f"force ({w[0]:+.1f}, {w[1]:+.1f}, {w[2]:+.1f}) N, "
             f"torque ({w[3]:+.2f}, {w[4]:+.2f}, {w[5]:+.2f}) N·m"
         )
+        if not heard:
+            text += (
+                "  \n**no effect**: nothing subscribes to handle/applied_wrench (start the "
+                "handle simulator with input_source topic)"
+            )
         if text != self._last_handle_text:
             self._last_handle_text = text
             self._handle_md.content = text
@@ -509,12 +520,16 @@ def markdown_escape(text: str) -> str:
     return "".join("\\" + c if c in "\\`*_{}[]<>()#+-.!|~" else c for c in text)
 
 
-def status_markdown(status: StatusView) -> str:
+def status_markdown(status: StatusView, *, drawn_scenario: str = "") -> str:
     """The status table of the panel."""
     if not status.controller_alive:
         return "**controller: no status** (is controller_node running?)"
     limits = status.active_limits
+    scenario = markdown_escape(status.scenario) or "none"
+    if drawn_scenario != status.scenario:
+        scenario += f" (**drawn: {markdown_escape(drawn_scenario) or 'none'}**)"
     rows = [
+        ("Scenario", scenario),
         ("Mode", mode_label(status.mode)),
         (
             "Red button",

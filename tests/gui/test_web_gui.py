@@ -56,6 +56,15 @@ def test_status_table_rows():
     assert "no status" in status_markdown(StatusView(controller_alive=False))
 
 
+def test_status_table_flags_a_scenario_that_is_not_the_one_drawn():
+    status = StatusView(controller_alive=True, scenario="my_task")
+    assert "| Scenario | my\\_task |" in status_markdown(status, drawn_scenario="my_task")
+    flagged = status_markdown(status, drawn_scenario="paper")
+    assert "| Scenario | my\\_task (**drawn: paper**) |" in flagged
+    none = status_markdown(StatusView(controller_alive=True), drawn_scenario="")
+    assert "| Scenario | none |" in none
+
+
 @pytest.mark.ros
 def test_node_exits_with_a_clear_message_when_its_port_is_taken():
     with socket.socket() as busy:
