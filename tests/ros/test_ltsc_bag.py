@@ -4,6 +4,7 @@ trajectories agree."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import sys
@@ -214,6 +215,9 @@ def test_play_keeps_the_recorded_timing_scales_it_filters_and_loops(
             arrivals.clear()
         player = ltsc("bag", "play", str(bag), "--namespace", ros_graph.namespace, *options)
         assert player.wait(STARTUP) == 0, player.output()
+        # The player has published everything; the last messages may still be on their way.
+        with contextlib.suppress(pytest.fail.Exception):
+            wait_until(lambda: len(arrivals) >= 100, 5.0, "the last wrenches")
         with lock:
             return list(arrivals), player.output()
 
