@@ -137,9 +137,7 @@ class GuiBridgeNode(LtscNode):
         description.publish(String(data=urdf))
         self._markers_pub = self.create_publisher(MarkerArray, "markers", MARKERS_QOS)
         self.create_subscription(ControllerStatus, "status", self._on_status, LATEST_BEST_EFFORT)
-        self.create_subscription(
-            ButtonState, "handle/buttons", self._on_buttons, LATEST_BEST_EFFORT
-        )
+        self.create_subscription(ButtonState, "handle/buttons", self._on_buttons, LATCHED)
         self.create_subscription(RecordedPoseArray, "recorded_poses", self._on_records, LATCHED)
         # joint_states: on a helper node that is never spun (see the module docstring).
         self._poll_node = rclpy.create_node(
@@ -309,8 +307,8 @@ class GuiBridgeNode(LtscNode):
             self._call(
                 "handle/press",
                 PressButton.Request(button=action.value),
-                name,
-                lambda r: (r.success, r.message or "pressed"),
+                "handle/press",
+                lambda r: (r.success, r.message or f"{name} pressed"),
             )
         elif action.kind == "set_mode":
             self._call(

@@ -13,20 +13,18 @@ The screenshots go to docs/images/gui_*.png (the README shows them).
 from __future__ import annotations
 
 import io
-import math
 import re
-import socket
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from gui_page import PAGE_TIMEOUT, canvas_box, free_port, project
 from ltsc_control.core.robot_model import build_urdf
 from ltsc_control.core.scenario import load_scenario
 from ltsc_gui_bridge.params import CONFIG_FILE as GUI_CONFIG
 from ltsc_gui_bridge.params import GuiBridgeParams
-from ltsc_gui_bridge.web_gui import CAMERA_FOV, CAMERA_LOOK_AT, CAMERA_POSITION
 from ros_graph import CONFIG_DIR, RosGraph, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.browser]
@@ -38,14 +36,7 @@ PAPER = load_scenario(ROOT / "ltsc_control" / "scenarios" / "paper.yaml")
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 NAIVE, NULL_SPACE, LEARNED = 1, 0, 2
 EE_POSE_RATE = 100.0  # Hz in this graph: plenty for a tip position, cheaper for 2 cores
-PAGE_TIMEOUT = 120.0  # s: the longest a page action may take on a loaded machine
 GUI = GuiBridgeParams()
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def _pose(msg: Any) -> tuple[int, np.ndarray]:
@@ -140,7 +131,7 @@ class Session:
 def session(ros_graph: RosGraph) -> Any:
     from ltsc_msgs.srv import PressButton
 
-    port = _free_port()
+    port = free_port()
     library_file = ros_graph.log_dir / "library" / "pose_library.yaml"
     ros_graph.add(
         "state",
@@ -323,39 +314,12 @@ def _screenshot(page: Any, name: str | None = None, *, mouse_free: bool = True) 
     return np.asarray(iio.imread(io.BytesIO(png)))[..., :3].astype(np.int32)
 
 
-def _canvas_box(page: Any) -> dict[str, float]:
-    """The visible 3D canvas in page pixels (x, y, width, height)."""
-    return page.evaluate(
-        "() => { const c = [...document.querySelectorAll('canvas')]"
-        ".filter(c => c.width > 0 && c.height > 0)"
-        ".sort((a, b) => b.width * b.height - a.width * a.height)[0];"
-        " return c.getBoundingClientRect().toJSON(); }"
-    )
-
-
 def _orange_pixels(image: np.ndarray, box: dict[str, float]) -> int:
     """Pixels of the iiwa's orange links (lit or shaded) inside the canvas."""
     x0, y0 = int(box["x"]), int(box["y"])
     scene = image[y0 : y0 + int(box["height"]), x0 : x0 + int(box["width"])]
     r, g, b = scene[..., 0], scene[..., 1], scene[..., 2]
     return int(np.count_nonzero((r > 170) & (g > 50) & (g < 175) & (b < 90) & (r - g > 70)))
-
-
-def _project(point: np.ndarray, box: dict[str, float]) -> np.ndarray:
-    """Page pixel of a base-frame point seen through the GUI's initial camera (z up)."""
-    eye, look_at = np.array(CAMERA_POSITION), np.array(CAMERA_LOOK_AT)
-    forward = (look_at - eye) / np.linalg.norm(look_at - eye)
-    right = np.cross(forward, (0.0, 0.0, 1.0))
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    d = np.asarray(point, dtype=np.float64) - eye
-    depth = d @ forward
-    tan = math.tan(CAMERA_FOV / 2)
-    aspect = box["width"] / box["height"]
-    nx, ny = (d @ right) / (depth * tan * aspect), (d @ up) / (depth * tan)
-    return np.array(
-        [box["x"] + (nx + 1) / 2 * box["width"], box["y"] + (1 - ny) / 2 * box["height"]]
-    )
 
 
 def _input(page: Any, label: str) -> Any:
@@ -376,7 +340,7 @@ def _wait_row(page: Any, name: str, value: str) -> None:
 
 
 def test_page_draws_the_robot_in_its_scene(page: Any, fresh: Session) -> None:
-    box = _canvas_box(page)
+    box = canvas_box(page)
     assert box["width"] > 600 and box["height"] > 600
     # the robot's orange links are drawn (the scene loads over a few frames)
     wait_until(
@@ -430,11 +394,11 @@ def test_mode_selector_and_record_controls(page: Any, fresh: Session) -> None:
 def _drag_arrow(page: Any, session: Session, axis: int, what: str) -> np.ndarray:
     """Drag the gizmo's ``axis`` arrow outwards with the mouse and hold it until the tip
     moved 15 mm; returns the tip displacement (m) at that moment (the mouse still down)."""
-    box = _canvas_box(page)
+    box = canvas_box(page)
     rest = np.array(GUI.handle_position)
     direction = np.eye(3)[axis]
-    grab = _project(rest + 0.75 * GUI.handle_scale * direction, box)  # on the arrow's shaft
-    pull = _project(rest + 1.15 * GUI.handle_scale * direction, box)  # 0.1 m further out
+    grab = project(rest + 0.75 * GUI.handle_scale * direction, box)  # on the arrow's shaft
+    pull = project(rest + 1.15 * GUI.handle_scale * direction, box)  # 0.1 m further out
     start = session.tip()
     page.mouse.move(*grab)
     page.mouse.down()
@@ -479,8 +443,8 @@ def test_dragging_the_virtual_handle_moves_the_tip_that_way(
 def test_target_reached_turns_the_cone_green_in_the_page(page: Any, fresh: Session) -> None:
     from ltsc_msgs.srv import SetConfiguration
 
-    box = _canvas_box(page)
-    x, y = _project(PAPER.target_position, box).astype(int)
+    box = canvas_box(page)
+    x, y = project(PAPER.target_position, box).astype(int)
 
     def cone_pixels(image: np.ndarray) -> tuple[int, int]:
         patch = image[max(0, y - 40) : y + 40, max(0, x - 40) : x + 40]
