@@ -27,6 +27,7 @@ Example (a node with its own parameter dataclass)::
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 from collections.abc import Callable, Collection, Mapping, Sequence
@@ -38,6 +39,7 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from ltsc_control.conversions import (
     parameter_default,
@@ -154,7 +156,15 @@ class LtscNode(Node):
 
     Subclasses override :meth:`spin` (default: a SingleThreadedExecutor until shutdown) and
     :meth:`close` (stop own threads; called once before the node is destroyed).
+
+    A subclass that sets ``HANDLES_SIGNALS = True`` gets Ctrl-C / SIGTERM as a
+    KeyboardInterrupt in the main thread instead of rclpy's handler shutting the context
+    down under a running executor; its :meth:`spin` must then wake up regularly (spin_once
+    with a timeout). The node and its executors are then closed while the context is still
+    valid, which the EventsExecutor needs (otherwise its C++ thread aborts the process).
     """
+
+    HANDLES_SIGNALS = False
 
     def spin(self) -> None:
         """Process callbacks until the context shuts down."""
@@ -175,7 +185,18 @@ def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> 
     A :class:`LtscError` while building (bad parameter, unreadable file, bad model) is
     printed as ``<node>: cannot start: <reason>`` and gives exit status 2.
     """
-    rclpy.init(args=args)
+    own_signals = bool(getattr(factory, "HANDLES_SIGNALS", False))
+    try:
+        if own_signals:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signal.SIGTERM, signal.default_int_handler)
+        else:
+            rclpy.init(args=args)
+    except Exception as exc:  # e.g. a malformed --ros-args rule: rcl says what it could not parse
+        name = getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
+        print(f"[FATAL] {name}: cannot start: bad ROS arguments: {exc}", file=sys.stderr)
+        return EXIT_STARTUP_ERROR
     node: LtscNode | None = None
     try:
         try:

@@ -31,7 +31,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -235,6 +235,8 @@ class LoopUnavailableError(LtscError):
 class ControllerNode(LtscNode):
     """The controller node (see the module docstring)."""
 
+    HANDLES_SIGNALS = True  # the EventsExecutor must be shut down before the context
+
     NODE_NAME = NODE_NAME
 
     def __init__(self) -> None:
@@ -308,15 +310,13 @@ class ControllerNode(LtscNode):
         self._add_record = self._client_node.create_client(AddRecord, "state/add_record")
         self._client_executor = SingleThreadedExecutor(context=self.context)
         self._client_executor.add_node(self._client_node)
+        # Both threads start in spin(): a Ctrl-C while the node is built leaves none running.
         self._client_thread = threading.Thread(
             target=self._spin_client, name="ltsc-state-client", daemon=True
         )
-        self._client_thread.start()
-
         self._loop_thread = threading.Thread(
             target=self._run_loop, name="ltsc-control-loop", daemon=True
         )
-        self._loop_thread.start()
         scenario = self._scenario.name if self._scenario else "none"
         self.get_logger().info(
             f"{params.robot_variant} + {params.endoscope_length} m endoscope, "
@@ -625,19 +625,27 @@ class ControllerNode(LtscNode):
             self._client_executor.spin()
 
     def spin(self) -> None:
-        """Spin subscriptions and services in this thread until shutdown."""
-        kind = self._settings.get(ControllerNodeParams).executor
-        if kind == "single_threaded":
-            super().spin()
-            return
-        from rclpy.experimental import EventsExecutor  # type: ignore[attr-defined]
+        """Start the loop and helper threads, then spin subscriptions and services here.
 
-        executor = EventsExecutor(context=self.context)
+        Ctrl-C / SIGTERM arrive as KeyboardInterrupt (HANDLES_SIGNALS): spin_once wakes up
+        at least every 0.1 s, and the executor is shut down while the context is valid.
+        """
+        self._client_thread.start()
+        self._loop_thread.start()
+        if self._settings.get(ControllerNodeParams).executor == "single_threaded":
+            executor: Executor = SingleThreadedExecutor(context=self.context)
+        else:
+            from rclpy.experimental import EventsExecutor  # type: ignore[attr-defined]
+
+            executor = EventsExecutor(context=self.context)
         executor.add_node(self)
-        # spin_once in a loop: EventsExecutor.spin() of these wheels dropped subscription
-        # callbacks in a probe (see docs/nodes.md), spin_once delivers them.
-        while self.context.ok() and self._loop_thread.is_alive():
-            executor.spin_once(timeout_sec=0.1)
+        try:
+            # spin_once in a loop: EventsExecutor.spin() of these wheels dropped subscription
+            # callbacks in a probe (see docs/nodes.md), spin_once delivers them.
+            while self.context.ok() and self._loop_thread.is_alive():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            executor.shutdown(timeout_sec=1.0)
         if not self._loop_thread.is_alive() and self.context.ok():
             raise LtscError("the control loop stopped; see the log above")
 
@@ -646,7 +654,8 @@ class ControllerNode(LtscNode):
         self._stop.set()
         if self._loop_thread.is_alive():
             self._loop_thread.join(timeout=2.0)
-        self._client_executor.shutdown(timeout_sec=1.0)
+        with contextlib.suppress(Exception):  # the context may be gone already (Ctrl-C)
+            self._client_executor.shutdown(timeout_sec=1.0)
         self._client_node.destroy_node()
 
 
