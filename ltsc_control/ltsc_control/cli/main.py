@@ -7,7 +7,7 @@
     ltsc bag play DIR [--rate R] [--loop] [--topics T…] [--namespace NS]
     ltsc bag info DIR
     ltsc demo [--duration S] [--no-gui] [--namespace NS]
-    ltsc params dump [NODE…]
+    ltsc params dump [NODE…] [--markdown]
 
 Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
 uses to start every node) costs no more than the node itself.
@@ -86,8 +86,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_params_dump(args: argparse.Namespace) -> int:
-    from ltsc_control.cli.params_dump import dump
+    from ltsc_control.cli.params_dump import dump, markdown
 
+    if args.markdown:
+        sys.stdout.write(markdown())
+        return 0
     return dump(args.nodes)
 
 
@@ -206,6 +209,9 @@ def build_parser() -> argparse.ArgumentParser:
     params_commands = params.add_subparsers(dest="params_command", required=True, metavar="COMMAND")
     pdump = params_commands.add_parser("dump", help="every parameter with default, unit, meaning")
     pdump.add_argument("nodes", nargs="*", help="only these nodes (default: all)")
+    pdump.add_argument(
+        "--markdown", action="store_true", help="all nodes as Markdown tables (docs/parameters.md)"
+    )
     pdump.set_defaults(handler=_cmd_params_dump)
     return parser
 

@@ -48,6 +48,47 @@ def _bounds(info: ParamInfo) -> str:
     return ", ".join(parts)
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def markdown() -> str:
+    """Every node's parameters as Markdown tables (``docs/parameters.md``)."""
+    lines = [
+        "# Parameters of the ltsc nodes",
+        "",
+        "Generated from the parameter dataclasses by `ltsc params dump --markdown`",
+        "(`tests/cli/test_parameters_doc.py` keeps this file equal to them). Units are SI",
+        "unless the name says otherwise; the defaults are also in each node's YAML file.",
+        "",
+    ]
+    for node, found in parameter_classes().items():
+        spec = next(g for g in GRAPH if g.name == node)
+        lines += [
+            f"## `{node}` ({spec.package} / {spec.executable}, `{spec.params_file}`)",
+            "",
+            "| parameter | default | unit | meaning | equation | bounds |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        seen: set[str] = set()
+        for cls in found:
+            for info in describe(cls):
+                if info.name in seen:
+                    continue
+                seen.add(info.name)
+                cells = (
+                    f"`{info.name}`",
+                    f"`{_value(info.default)}`",
+                    info.unit,
+                    info.description,
+                    info.equation,
+                    _bounds(info),
+                )
+                lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def dump(nodes: list[str] | None = None, out: TextIO | None = None) -> int:
     """Print the parameters of ``nodes`` (default: all four)."""
     stream = out if out is not None else sys.stdout
