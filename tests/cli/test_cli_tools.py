@@ -194,3 +194,12 @@ def test_unknown_message_types_are_a_clear_error() -> None:
     assert find_msg_file("ltsc_msgs/msg/ButtonState") is not None
     with pytest.raises(CliError, match="no definition of message type 'nope_msgs/msg/X'"):
         bag_typestore(["nope_msgs/msg/X"])
+
+
+def test_launch_with_the_gui_takes_the_virtual_handle_as_force_source(tmp_path: Path) -> None:
+    assert graph.LaunchConfig.from_options().input_source == "topic"
+    headless = graph.LaunchConfig.from_options(only=["ftsensor_sim", "controller", "state"])
+    assert headless.input_source is None  # the YAML's input_source (zero) applies
+    extra = tmp_path / "mine.yaml"
+    extra.write_text("/**/ftsensor_sim:\n  ros__parameters:\n    input_source: zero\n")
+    assert graph.LaunchConfig.from_options(params_files=[extra]).input_source is None

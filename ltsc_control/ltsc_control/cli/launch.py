@@ -138,8 +138,16 @@ class LaunchConfig:
             raise CliError(
                 f"--input-source: must be one of {', '.join(INPUT_SOURCES)}, got {input_source!r}"
             )
+        nodes = tuple(select_nodes(only))
+        if (
+            input_source is None
+            and profile is None
+            and not params_files
+            and any(node.name == "gui_bridge" for node in nodes)
+        ):
+            input_source = "topic"  # with the GUI, its virtual handle is the force source
         return cls(
-            nodes=tuple(select_nodes(only)),
+            nodes=nodes,
             namespace=normalize_namespace(namespace),
             params_files=tuple(_existing_file(Path(p), "--params") for p in params_files),
             scenario=_existing_file(Path(scenario), "--scenario") if scenario else None,

@@ -135,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument(
         "--input-source",
         choices=("zero", "profile", "topic"),
-        help="handle simulator input (default: its YAML's input_source)",
+        help="handle simulator input (default: topic, the GUI's virtual handle, when the GUI "
+        "runs and no --profile/--params is given; else the YAML's input_source)",
     )
     launch.add_argument("--profile", metavar="FILE", help="force profile for the handle simulator")
     launch.add_argument(
