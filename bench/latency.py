@@ -296,7 +296,8 @@ def main(argv: list[str] | None = None) -> int:
         ):
             s = result[key]
             print(
-                f"  {part:26s} p50 {s['median']:.3f} ms  p99 {s['p99']:.3f} ms  "
+                f"  {part:26s} p50 {s['median']:.3f} ms  p90 {s['p90']:.3f} ms  "
+                f"p99 {s['p99']:.3f} ms  "
                 f"max {s['max']:.3f} ms"
             )
 
