@@ -36,6 +36,7 @@ PAPER = load_scenario(ROOT / "ltsc_control" / "scenarios" / "paper.yaml")
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 NAIVE, NULL_SPACE, LEARNED = 1, 0, 2
 EE_POSE_RATE = 100.0  # Hz in this graph: plenty for a tip position, cheaper for 2 cores
+SENSOR_RATE = 250.0  # Hz of the simulated handle here (1 kHz by default): leaves CPU to Chromium
 GUI = GuiBridgeParams()
 
 
@@ -148,7 +149,14 @@ def session(ros_graph: RosGraph) -> Any:
     ros_graph.add(
         "ftsensor_sim",
         "ftsensor_sim_node",
-        params={"input_source": "topic"},
+        # no zero drift: left alone, the drifting sensor would creep the tip out of the
+        # target's 5 mm while the page is looked at (noise alone averages out in the median)
+        params={
+            "input_source": "topic",
+            "rate_hz": SENSOR_RATE,
+            "force_drift_10min": 0.0,
+            "torque_drift_10min": 0.0,
+        },
         params_file=SIM_CONFIG,
     ).start()
     ros_graph.add(
@@ -462,11 +470,14 @@ def test_target_reached_turns_the_cone_green_in_the_page(page: Any, fresh: Sessi
     )
     assert reply.success, reply.message
     fresh.wait_status(lambda s: s.target_reached, "target_reached")
-    wait_until(
-        lambda: cone_pixels(_screenshot(page))[1] > 30, PAGE_TIMEOUT, "the cone turning green"
-    )
     _wait_row(page, "Target", "reached")
-    _screenshot(page, "gui_target_reached.png")
+    # the saved screenshot is the one that shows the green cone
+    wait_until(
+        lambda: cone_pixels(_screenshot(page, "gui_target_reached.png"))[1] > 30,
+        PAGE_TIMEOUT,
+        "the cone turning green",
+    )
+    assert fresh.status.latest.target_reached
 
 
 def test_load_scenario_button_puts_the_robot_back_at_the_start(page: Any, fresh: Session) -> None:
