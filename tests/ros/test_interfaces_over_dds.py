@@ -50,14 +50,20 @@ def test_set_mode_service_round_trip_between_processes() -> None:
         node = rclpy.create_node("set_mode_client", namespace="issue2", context=context)
         client = node.create_client(SetMode, "set_mode")
         assert client.wait_for_service(timeout_sec=30.0), "server never appeared over DDS"
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
         answers = {}
         for mode in (SetMode.Request.LEARNED, 7):
-            future = client.call_async(SetMode.Request(mode=mode))
-            executor = rclpy.executors.SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            executor.spin_until_future_complete(future, timeout_sec=10.0)
-            executor.remove_node(node)
-            assert future.done(), "no answer within 10 s"
+            # wait_for_service sees the request reader; the reply writer can match a moment
+            # later and DDS drops a reply sent before that. The server is idempotent, so a
+            # call without an answer is simply sent again (bounded: 6 x 5 s).
+            for _attempt in range(6):
+                future = client.call_async(SetMode.Request(mode=mode))
+                executor.spin_until_future_complete(future, timeout_sec=5.0)
+                if future.done():
+                    break
+                client.remove_pending_request(future)
+            assert future.done(), "no answer within 6 attempts of 5 s"
             answers[mode] = future.result()
         assert answers[SetMode.Request.LEARNED].success
         assert answers[SetMode.Request.LEARNED].message == "server saw mode 2"
