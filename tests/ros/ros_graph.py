@@ -284,18 +284,36 @@ class RosClient:
         if not client.wait_for_service(timeout_sec=timeout):
             pytest.fail(f"service {name} did not appear within {timeout:g} s")
 
-    def call(self, srv_type: type, name: str, request: Any = None, timeout: float = 10.0) -> Any:
-        """Call a service and return its response (fails the test on timeout)."""
+    def call(
+        self,
+        srv_type: type,
+        name: str,
+        request: Any = None,
+        timeout: float = 10.0,
+        *,
+        idempotent: bool = False,
+    ) -> Any:
+        """Call a service and return its response (fails the test on timeout).
+
+        ``wait_for_service`` sees the server's request reader; its reply writer may match
+        our reader a moment later, and a reply sent before that is dropped by DDS. An
+        ``idempotent`` request is therefore sent again every 2 s until ``timeout``.
+        """
         client = self.client(srv_type, name)
         if not client.wait_for_service(timeout_sec=timeout):
             pytest.fail(f"service {name} not available within {timeout:g} s")
-        future = client.call_async(request if request is not None else srv_type.Request())
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout=timeout):
+        request = request if request is not None else srv_type.Request()
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            done = threading.Event()
+            future.add_done_callback(lambda _, done=done: done.set())  # type: ignore[misc]
+            remaining = deadline - time.monotonic()
+            if done.wait(timeout=min(2.0, remaining) if idempotent else remaining):
+                return future.result()
             client.remove_pending_request(future)
-            pytest.fail(f"no reply from {name} within {timeout:g} s")
-        return future.result()
+            if not idempotent or time.monotonic() >= deadline:
+                pytest.fail(f"no reply from {name} within {timeout:g} s")
 
     def publishers_of(self, topic: str) -> int:
         full = topic if topic.startswith("/") else f"{self.node.get_namespace()}/{topic}"

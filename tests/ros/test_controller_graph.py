@@ -76,16 +76,26 @@ class Session:
 
     # -- services ------------------------------------------------------------------------
 
-    def call(self, srv: str, service: str, /, timeout: float = 10.0, **fields: Any) -> Any:
+    def call(
+        self,
+        srv: str,
+        service: str,
+        /,
+        timeout: float = 10.0,
+        idempotent: bool = False,
+        **fields: Any,
+    ) -> Any:
         import std_srvs.srv
 
         import ltsc_msgs.srv
 
         srv_type = getattr(ltsc_msgs.srv, srv, None) or getattr(std_srvs.srv, srv)
-        return self.client.call(srv_type, service, srv_type.Request(**fields), timeout=timeout)
+        return self.client.call(
+            srv_type, service, srv_type.Request(**fields), timeout=timeout, idempotent=idempotent
+        )
 
     def set_mode(self, mode: int) -> None:
-        reply = self.call("SetMode", "controller/set_mode", mode=mode)
+        reply = self.call("SetMode", "controller/set_mode", idempotent=True, mode=mode)
         assert reply.success, reply.message
         self.wait_status(lambda s: s.mode == mode, f"mode {mode} in status")
 
@@ -168,11 +178,12 @@ class Session:
         reply = self.call(
             "SetConfiguration",
             "controller/set_configuration",
+            idempotent=True,
             name=JOINTS[::-1],
             position=[math.radians(v) for v in INITIAL_DEG[::-1]],
         )
         assert reply.success, reply.message
-        assert self.call("Trigger", "state/clear").success
+        assert self.call("Trigger", "state/clear", idempotent=True).success
         self.wait_status(lambda s: s.recorded_count == 0 and s.input_stale, "a reset controller")
         np.testing.assert_allclose(self.q(), np.radians(INITIAL_DEG), atol=1e-9)
 

@@ -157,14 +157,28 @@ class LtscNode(Node):
     Subclasses override :meth:`spin` (default: a SingleThreadedExecutor until shutdown) and
     :meth:`close` (stop own threads; called once before the node is destroyed).
 
-    A subclass that sets ``HANDLES_SIGNALS = True`` gets Ctrl-C / SIGTERM as a
-    KeyboardInterrupt in the main thread instead of rclpy's handler shutting the context
-    down under a running executor; its :meth:`spin` must then wake up regularly (spin_once
-    with a timeout). The node and its executors are then closed while the context is still
-    valid, which the EventsExecutor needs (otherwise its C++ thread aborts the process).
+    A subclass that sets ``HANDLES_SIGNALS = True`` gets Ctrl-C / SIGTERM as
+    :attr:`shutdown_requested` instead of rclpy's handler shutting the context down under a
+    running executor; its :meth:`spin` must wake up regularly (spin_once with a timeout) and
+    return once the event is set. The node and its executors are then closed while the
+    context is still valid, which the EventsExecutor needs (otherwise its C++ thread aborts
+    the process). No exception is injected: a KeyboardInterrupt raised while the executor
+    converts a message would surface as a pybind11 RuntimeError.
     """
 
     HANDLES_SIGNALS = False
+
+    def request_shutdown(self) -> None:
+        """Ask :meth:`spin` to return (Ctrl-C / SIGTERM when HANDLES_SIGNALS is set)."""
+        self.shutdown_requested.set()
+
+    @property
+    def shutdown_requested(self) -> threading.Event:
+        """Set once a stop was asked for; a HANDLES_SIGNALS node's spin loop checks it."""
+        event: threading.Event | None = getattr(self, "_ltsc_shutdown", None)
+        if event is None:
+            event = self._ltsc_shutdown = threading.Event()
+        return event
 
     def spin(self) -> None:
         """Process callbacks until the context shuts down."""
@@ -186,18 +200,24 @@ def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> 
     printed as ``<node>: cannot start: <reason>`` and gives exit status 2.
     """
     own_signals = bool(getattr(factory, "HANDLES_SIGNALS", False))
+    node: LtscNode | None = None
+
+    def on_signal(signum: int, frame: object) -> None:
+        if node is None:  # still being built: stop right there
+            raise KeyboardInterrupt
+        node.request_shutdown()
+
     try:
         if own_signals:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-            signal.signal(signal.SIGINT, signal.default_int_handler)
-            signal.signal(signal.SIGTERM, signal.default_int_handler)
+            signal.signal(signal.SIGINT, on_signal)
+            signal.signal(signal.SIGTERM, on_signal)
         else:
             rclpy.init(args=args)
     except Exception as exc:  # e.g. a malformed --ros-args rule: rcl says what it could not parse
         name = getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
         print(f"[FATAL] {name}: cannot start: bad ROS arguments: {exc}", file=sys.stderr)
         return EXIT_STARTUP_ERROR
-    node: LtscNode | None = None
     try:
         try:
             node = factory()

@@ -627,8 +627,8 @@ class ControllerNode(LtscNode):
     def spin(self) -> None:
         """Start the loop and helper threads, then spin subscriptions and services here.
 
-        Ctrl-C / SIGTERM arrive as KeyboardInterrupt (HANDLES_SIGNALS): spin_once wakes up
-        at least every 0.1 s, and the executor is shut down while the context is valid.
+        Ctrl-C / SIGTERM set ``shutdown_requested`` (HANDLES_SIGNALS): spin_once wakes up at
+        least every 0.1 s, and the executor is shut down while the context is valid.
         """
         self._client_thread.start()
         self._loop_thread.start()
@@ -642,11 +642,12 @@ class ControllerNode(LtscNode):
         try:
             # spin_once in a loop: EventsExecutor.spin() of these wheels dropped subscription
             # callbacks in a probe (see docs/nodes.md), spin_once delivers them.
-            while self.context.ok() and self._loop_thread.is_alive():
+            stop = self.shutdown_requested
+            while not stop.is_set() and self.context.ok() and self._loop_thread.is_alive():
                 executor.spin_once(timeout_sec=0.1)
         finally:
             executor.shutdown(timeout_sec=1.0)
-        if not self._loop_thread.is_alive() and self.context.ok():
+        if not stop.is_set() and not self._loop_thread.is_alive() and self.context.ok():
             raise LtscError("the control loop stopped; see the log above")
 
     def close(self) -> None:
