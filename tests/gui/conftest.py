@@ -14,7 +14,9 @@ from typing import Any
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros"))
-from ros_graph import RosGraph
+from ros_graph import RosGraph, pytest_runtest_makereport, ros_graph
+
+__all__ = ["RosGraph", "pytest_runtest_makereport", "ros_graph"]
 
 CHROMIUM = Path("/usr/bin/chromium")
 # Software WebGL (SwiftShader) and no background traffic: this machine reaches no network.
@@ -29,30 +31,6 @@ CHROMIUM_FLAGS = [
     "--no-first-run",
 ]
 VIEWPORT = {"width": 1280, "height": 800}
-
-
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
-    outcome = yield
-    report = outcome.get_result()  # type: ignore[attr-defined]
-    if report.failed:
-        graph = getattr(item.module, "_ros_graph", None)
-        if graph is not None:
-            graph.failed = True
-
-
-@pytest.fixture(scope="module")
-def ros_graph(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> Iterator[RosGraph]:
-    """An empty graph for the module: add nodes, start them, use ``graph.client``."""
-    name = request.module.__name__.rsplit(".", 1)[-1].removeprefix("test_")
-    graph = RosGraph(name, tmp_path_factory.mktemp(f"ros_{name}"))
-    request.module._ros_graph = graph
-    try:
-        yield graph
-    finally:
-        graph.close()
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -382,3 +382,30 @@ class RosGraph:
             self._client.close()
         if self.failed:
             self.dump()
+
+
+# --- pytest plumbing shared by tests/ros and tests/gui (imported by their conftest.py) ---
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
+    outcome = yield
+    report = outcome.get_result()  # type: ignore[attr-defined]
+    if report.failed:
+        graph = getattr(item.module, "_ros_graph", None)
+        if graph is not None:
+            graph.failed = True
+
+
+@pytest.fixture(scope="module")
+def ros_graph(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[RosGraph]:
+    """An empty graph for the module: add nodes, start them, use ``graph.client``."""
+    name = request.module.__name__.rsplit(".", 1)[-1].removeprefix("test_")
+    graph = RosGraph(name, tmp_path_factory.mktemp(f"ros_{name}"))
+    request.module._ros_graph = graph
+    try:
+        yield graph
+    finally:
+        graph.close()
