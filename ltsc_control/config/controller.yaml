@@ -1,5 +1,5 @@
 # controller_node: every parameter with its default (declared once in the dataclasses
-# named below; tests/nodes/test_params_yaml.py checks that both agree).
+# named below; a test checks that the file and the declarations agree).
 #   ros2 run ltsc_control controller_node --ros-args --params-file controller.yaml
 # '/**/controller' matches the node in any namespace (ltsc launch uses /ltsc).
 /**/controller:

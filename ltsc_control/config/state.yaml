@@ -1,5 +1,5 @@
 # state_node: every parameter with its default (declared once in the dataclasses
-# named below; tests/nodes/test_params_yaml.py checks that both agree).
+# named below; a test checks that the file and the declarations agree).
 #   ros2 run ltsc_control state_node --ros-args --params-file state.yaml
 # '/**/state' matches the node in any namespace (ltsc launch uses /ltsc).
 /**/state:

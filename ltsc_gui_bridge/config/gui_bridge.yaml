@@ -1,9 +1,10 @@
-# gui_bridge_node: every parameter with its default (declared once in
-# ltsc_gui_bridge/params.py; tests/gui/test_gui_params.py checks that both agree).
+# gui_bridge_node: every parameter with its default (declared once in the dataclasses
+# named below; a test checks that the file and the declarations agree).
 #   ros2 run ltsc_gui_bridge gui_bridge_node --ros-args --params-file gui_bridge.yaml
 # '/**/gui_bridge' matches the node in any namespace (ltsc launch uses /ltsc).
 /**/gui_bridge:
   ros__parameters:
+    # --- GuiBridgeParams (ltsc_gui_bridge.params)
     # iiwa variant whose URDF is published on robot_description and drawn (must match the
     # controller's)
     robot_variant: iiwa14_r820

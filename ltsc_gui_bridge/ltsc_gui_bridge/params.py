@@ -8,13 +8,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import textwrap
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-import yaml
-from ltsc_control.core.params import describe, param, validate_fields
+from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
 
 _TWO_PI = 2.0 * math.pi
@@ -181,30 +178,11 @@ NODE_NAME = "gui_bridge"
 CONFIG_FILE = Path(__file__).resolve().parents[1] / "config" / "gui_bridge.yaml"
 
 
-def _yaml_value(value: Any) -> str:
-    if isinstance(value, tuple):
-        value = [float(v) for v in value]
-    text: str = yaml.safe_dump(value, default_flow_style=True, width=1000).strip()
-    return text.removesuffix("...").strip()
-
-
 def render_defaults_yaml() -> str:
     """The defaults file: one commented key per parameter, ``/**/gui_bridge`` node key."""
-    lines = [
-        "# gui_bridge_node: every parameter with its default (declared once in",
-        "# ltsc_gui_bridge/params.py; tests/gui/test_gui_params.py checks that both agree).",
-        "#   ros2 run ltsc_gui_bridge gui_bridge_node --ros-args --params-file gui_bridge.yaml",
-        f"# '/**/{NODE_NAME}' matches the node in any namespace (ltsc launch uses /ltsc).",
-        f"/**/{NODE_NAME}:",
-        "  ros__parameters:",
-    ]
-    for info in describe(GuiBridgeParams):
-        text = info.description + (f" [{info.unit}]" if info.unit else "")
-        if info.equation:
-            text += f"; {info.equation}"
-        lines += textwrap.wrap(text, 92, initial_indent="    # ", subsequent_indent="    # ")
-        lines.append(f"    {info.name}: {_yaml_value(info.default)}")
-    return "\n".join(lines) + "\n"
+    from ltsc_control.nodes.params_yaml import render
+
+    return render(NODE_NAME, [GuiBridgeParams], "gui_bridge_node", package="ltsc_gui_bridge")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -212,7 +190,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("--output", type=Path, default=CONFIG_FILE)
     args = parser.parse_args(argv)
-    args.output.write_text(render_defaults_yaml(), encoding="utf-8")
+    # Imported by name: run as ``python -m`` this module is __main__, the classes are not.
+    from ltsc_gui_bridge.params import render_defaults_yaml as render_file
+
+    args.output.write_text(render_file(), encoding="utf-8")
     print(f"wrote {args.output}")
     return 0
 

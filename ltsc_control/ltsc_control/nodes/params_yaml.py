@@ -52,12 +52,18 @@ def _scalar(value: Any) -> str:
     return text.removesuffix("...").strip()
 
 
-def render(node: str, classes: Sequence[type], executable: str) -> str:
-    """The YAML text: one commented key per parameter, grouped by dataclass."""
+def render(
+    node: str, classes: Sequence[type], executable: str, *, package: str = "ltsc_control"
+) -> str:
+    """The YAML text: one commented key per parameter, grouped by dataclass.
+
+    Used by every ltsc node's defaults file (the GUI bridge's too); a test per package
+    checks the committed file equals it.
+    """
     lines = [
         f"# {executable}: every parameter with its default (declared once in the dataclasses",
-        "# named below; tests/nodes/test_params_yaml.py checks that both agree).",
-        f"#   ros2 run ltsc_control {executable} --ros-args --params-file {node}.yaml",
+        "# named below; a test checks that the file and the declarations agree).",
+        f"#   ros2 run {package} {executable} --ros-args --params-file {node}.yaml",
         f"# '/**/{node}' matches the node in any namespace (ltsc launch uses /ltsc).",
         f"/**/{node}:",
         "  ros__parameters:",
