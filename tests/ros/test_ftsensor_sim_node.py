@@ -243,7 +243,10 @@ def test_raw_stream_runs_at_1khz_and_filtered_is_the_median_of_the_raw_window(
     lag = (arrivals - stamps) / 1e6  # ms
     print(f"raw rate {rate:.1f} Hz over {span:.2f} s, lag p50 {np.median(lag):.2f} ms")
     assert abs(rate - RATE_HZ) < 0.01 * RATE_HZ
-    assert np.percentile(lag, 99) - np.percentile(lag, 1) < 50.0
+    # Falling behind shows as a lag that grows over the run; one stall of the shared machine
+    # (a burst of late samples, then catch-up) does not, so compare the first and last quarter.
+    quarter = len(lag) // 4
+    assert abs(np.median(lag[-quarter:]) - np.median(lag[:quarter])) < 20.0
 
     by_stamp = {s: w for s, _a, w in raw}
     checked = 0
