@@ -27,6 +27,7 @@ Example (a node with its own parameter dataclass)::
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -233,4 +234,11 @@ def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> 
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
+    if own_signals and node is not None:
+        # Everything is closed and flushed; skip interpreter finalization, where the
+        # EventsExecutor's C++ destructor can still find its thread joinable and abort
+        # ("terminate called without an active exception") after a clean stop.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     return 0
