@@ -5,7 +5,7 @@
 FROM ros:jazzy-ros-base
 
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-        python3-pip python3-numpy python3-yaml ros-jazzy-pinocchio \
+        python3-pip python3-numpy python3-scipy python3-numba python3-yaml ros-jazzy-pinocchio \
         ros-jazzy-rmw-fastrtps-cpp ros-jazzy-robot-state-publisher \
     && rm -rf /var/lib/apt/lists/*
 # Pure-Python extras with no apt package on Ubuntu 24.04.

@@ -21,28 +21,21 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
+from ltsc_control.core import cycle_kernel as _kernel
 from ltsc_control.core import params as _params
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.kinematics import KinematicState, RobotKinematics
-from ltsc_control.core.laws import (
-    damped_pseudo_inverse,
-    pose_hold_twist,
-    project_null_space,
-    scale_to_max_abs,
-)
+from ltsc_control.core.laws import pose_hold_twist
 from ltsc_control.core.limits import (
     JointLimits,
     LimitParams,
     check_workspace_box,
-    clamp_joint_positions,
-    limit_joint_velocity,
     limit_workspace_velocity,
-    null_space_limit_scale,
 )
 from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.records import PoseRecord, RecordLibrary
@@ -201,9 +194,9 @@ def _subset(cls: type[_P], source: object) -> _P:
     return cls(**{info.name: getattr(source, info.name) for info in _params.describe(cls)})
 
 
-@dataclass(frozen=True, slots=True)
-class StepResult:
-    """Outcome of one cycle. Arrays are fresh (owned by the caller).
+class StepResult(NamedTuple):
+    """Outcome of one cycle (immutable; a named tuple: cheap to build at 1 kHz). Arrays are
+    fresh (owned by the caller).
 
     q_cmd: commanded configuration (rad, (7,)); qdot: (q_cmd − q̂)/Ts (rad/s);
     twist: tip twist commanded to the task [v (m/s); ω (rad/s)], base frame, after the
@@ -257,8 +250,11 @@ class LearnedTaskSpaceController:
         self._null_space_damping = params.null_space_damping
         self._qdot_max = params.qdot_max
         self._two_over_range_sq = 2.0 / (kinematics.q_range * kinematics.q_range)  # Eq. (5)
+        self._bounds = self._limits.bounds
         self._zero_wrench = np.zeros(6)
         self._zero_wrench.setflags(write=False)
+        self._no_reshaping = np.zeros(kinematics.nq)
+        self._no_reshaping.setflags(write=False)
         self._library: RecordLibrary | None = None
         self._records: tuple[PoseRecord, ...] = ()
         self._state = kinematics.compute(self._check_configuration(q_initial, "q_initial"))
@@ -415,18 +411,19 @@ class LearnedTaskSpaceController:
         """One control cycle with the handle wrench [f (N); τ (N·m)] in the handle frame.
 
         Never raises on a bad wrench (replaced by zero, ``input_rejected``); q̂ ← q_cmd.
+        The twist, the workspace limit, the record search and the unprojected reshaping
+        vector are computed here; J⁺, the projection, the limits and the integration in
+        one compiled call (``cycle_kernel.joint_command``).
         """
         w, rejected = self._read_wrench(wrench)
         state = self._state
-        q = state.q
-        J_pinv = damped_pseudo_inverse(state.jacobian, self._damping)  # Eq. (2)
         mode = self._mode
         workspace_limit = False
         record_index: int | None = None
-        reshaping: FloatArray | None = None  # null-space motion, stopped at joint limits
+        reshaping: FloatArray | None = None  # z of q̇ = J⁺ ẋ + s(N z), before N (Eq. 3–4)
         if mode is Mode.NULL_SPACE:
-            twist = self._hold_twist(state)
-            reshaping = self._elbow_reshaping(state, self._projector_inverse(state, J_pinv), w)
+            twist = self._hold_twist(state)  # pose-hold feedback
+            reshaping = self._elbow_torque(state, w)
         else:
             twist = wrench_to_twist_unchecked(w, self._params)  # v = c_p R f, ω = c_o R τ
             workspace_limit = limit_workspace_velocity(
@@ -435,74 +432,52 @@ class LearnedTaskSpaceController:
             if mode is Mode.LEARNED and self._library is not None:
                 record_index = self._library.closest(state.tip_position, state.tip_rotation)
                 if record_index is not None:
-                    reshaping = self._learned_velocity(
-                        state, self._projector_inverse(state, J_pinv), self._records[record_index]
-                    )
-        task = J_pinv @ twist  # Eq. (2); in null space the pose-hold feedback
-        qdot = task if reshaping is None else task + reshaping  # Eq. (3)
-        limits = self._limits
-        ts = self._ts
-        q_cmd = q + ts * qdot
-        null_space_limit = joint_limit = False
-        if limits.in_band(q_cmd):  # the usual case: no position limit can act this cycle
-            velocity_limit = limit_joint_velocity(qdot, limits)
-            if velocity_limit:  # a shorter step along the same segment stays in the band
-                q_cmd = q + ts * qdot
-        else:
-            if reshaping is not None:
-                # Reshaping stops at the margin band instead of being clamped (pose kept).
-                alpha = null_space_limit_scale(q + ts * task, reshaping, ts, limits)
-                if alpha < 1.0:
-                    null_space_limit = True
-                    qdot = task + alpha * reshaping
-            velocity_limit = limit_joint_velocity(qdot, limits)
-            q_cmd = q + ts * qdot
-            joint_limit = clamp_joint_positions(q, q_cmd, limits)
-            if joint_limit:
-                qdot = (q_cmd - q) / ts
-        if not math.isfinite(float(q_cmd.sum()) + float(twist.sum())):  # never emit NaN/inf
-            q_cmd, qdot, twist = q.copy(), np.zeros_like(qdot), np.zeros(6)
+                    reshaping = self._learned_descent(state, self._records[record_index])
+        q_cmd, qdot, flags = _kernel.joint_command(
+            state.q,
+            state.jacobian,
+            twist,
+            self._no_reshaping if reshaping is None else reshaping,
+            reshaping is not None,
+            self._damping,  # Eq. (2)
+            self._null_space_damping,  # N = I − J⁺ J (Eq. 4)
+            self._qdot_max,
+            self._ts,
+            self._bounds,
+            self._limits.uniform_velocity_scaling,
+        )
+        if flags & _kernel.NON_FINITE:  # q_cmd = q̂ and q̇ = 0 already: never emit NaN/inf
+            twist = np.zeros(6)
         self._state = self._kinematics.compute_trusted(q_cmd.copy())
+        velocity_limit = bool(flags & _kernel.VELOCITY_LIMIT)
         return StepResult(
             q_cmd=q_cmd,
             qdot=qdot,
             twist=twist,
-            joint_limit=joint_limit or velocity_limit,
+            joint_limit=velocity_limit or bool(flags & _kernel.JOINT_LIMIT),
             workspace_limit=workspace_limit,
-            null_space_limit=null_space_limit,
+            null_space_limit=bool(flags & _kernel.NULL_SPACE_LIMIT),
             input_rejected=rejected,
             velocity_limit=velocity_limit,
             mode=mode,
             record_index=record_index,
         )
 
-    def _projector_inverse(self, state: KinematicState, J_pinv: FloatArray) -> FloatArray:
-        """J⁺_N of the null-space projector N = I − J⁺_N J (Eq. 4), see null_space_damping."""
-        if self._null_space_damping == self._damping:
-            return J_pinv
-        return damped_pseudo_inverse(state.jacobian, self._null_space_damping)
+    def _learned_descent(self, state: KinematicState, record: PoseRecord) -> FloatArray:
+        """−∇_q f of Eq. (5) toward ``record`` with x held at x̂ (Eq. 4), before N.
 
-    def _learned_velocity(
-        self, state: KinematicState, J_pinv: FloatArray, record: PoseRecord
-    ) -> FloatArray:
-        """q̇_LRN = −N ∇_q f (Eq. 4–5) toward ``record``, scaled so no joint exceeds q̇_max."""
-        # g = q̇_max w1 / (‖p*_rec − p̂‖ + w2), x held at x̂ (Eq. 5); plain floats for 3 values
+        g = q̇_max w1 / (‖p*_rec − p̂‖ + w2); −∇_q f = 2 g (q*_rec − q̂) ⊘ q_range².
+        """
         distance = math.dist(state.tip_position.tolist(), record.position.tolist())
         gain = self._qdot_max * self._params.learned_w1 / (distance + self._params.learned_w2)
-        descent = (gain * self._two_over_range_sq) * (record.q - state.q)  # −∇_q f
-        learned = project_null_space(state.jacobian, J_pinv, descent)  # −N ∇f (Eq. 4)
-        scale_to_max_abs(learned, self._qdot_max)
-        return learned
+        descent: FloatArray = (gain * self._two_over_range_sq) * (record.q - state.q)
+        return descent
 
-    def _elbow_reshaping(
-        self, state: KinematicState, J_pinv: FloatArray, w: FloatArray
-    ) -> FloatArray:
-        """Null-space mode: c_ns N J_elbowᵀ f with the handle force on the elbow, ≤ q̇_max."""
-        force = self._handle_rotation @ w[:3]  # handle force in the base frame
-        elbow_torque = self._params.null_space_gain * (state.elbow_jacobian.T @ force)
-        reshape = project_null_space(state.jacobian, J_pinv, elbow_torque)
-        scale_to_max_abs(reshape, self._qdot_max)
-        return reshape
+    def _elbow_torque(self, state: KinematicState, w: FloatArray) -> FloatArray:
+        """Null-space mode: c_ns J_elbowᵀ f with the handle force (base frame) on the elbow."""
+        force = self._handle_rotation @ w[:3]
+        torque: FloatArray = self._params.null_space_gain * (state.elbow_jacobian.T @ force)
+        return torque
 
     def _hold_twist(self, state: KinematicState) -> FloatArray:
         """Null-space mode: feedback twist toward the pose captured on entering the mode."""

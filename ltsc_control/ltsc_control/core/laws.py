@@ -13,14 +13,13 @@ Projections ``N z`` are computed as ``z − J⁺ (J z)`` (two mat-vecs, N is nev
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
-from scipy.linalg import blas as _blas
-from scipy.linalg import lapack as _lapack
+
+from ltsc_control.core import cycle_kernel as _kernel
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -30,24 +29,15 @@ def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
 
     jacobian: (m, n); damping: λ (same unit as the Jacobian entries, here m ≈ rad mixed).
     Solved, not inverted: J Jᵀ + λ² I is symmetric positive definite for λ > 0, so
-    J⁺ = ((J Jᵀ + λ² I)⁻¹ J)ᵀ by one Cholesky solve (LAPACK dposv; BLAS dsyrk forms the
-    matrix). Each singular value σ of J maps to σ / (σ² + λ²) ≤ 1 / (2λ): bounded through
-    singularities.
+    J⁺ = ((J Jᵀ + λ² I)⁻¹ J)ᵀ by one Cholesky factorisation (compiled,
+    ``cycle_kernel``; LU should rounding break it). Each singular value σ of J maps to
+    σ / (σ² + λ²) ≤ 1 / (2λ): bounded through singularities.
     """
-    J = np.asarray(jacobian, dtype=np.float64)
-    gram = _blas.dsyrk(1.0, J, beta=1.0, c=_damping_matrix(J.shape[0], float(damping)))
-    _, solution, info = _lapack.dposv(gram, J)  # upper triangle of J Jᵀ + λ² I
-    if info != 0:  # not positive definite (λ = 0 at a singularity): general solver decides
-        solution = np.linalg.solve(J @ J.T + damping * damping * np.eye(J.shape[0]), J)
-    return np.asarray(solution.T, dtype=np.float64)
-
-
-@functools.lru_cache(maxsize=16)
-def _damping_matrix(size: int, damping: float) -> FloatArray:
-    """λ² I (size × size), read-only, cached: the damping is constant in a controller."""
-    matrix = damping * damping * np.eye(size)
-    matrix.setflags(write=False)
-    return matrix
+    J = np.ascontiguousarray(jacobian, dtype=np.float64)
+    if J.ndim != 2:
+        raise ValueError(f"jacobian: expected a 2-D array, got shape {J.shape}")
+    result: FloatArray = _kernel.damped_pseudo_inverse(J, float(damping))
+    return result
 
 
 def null_space_projector(
@@ -67,8 +57,12 @@ def null_space_projector(
 def project_null_space(
     jacobian: FloatArray, pseudo_inverse: FloatArray, vector: FloatArray
 ) -> FloatArray:
-    """N z = z − J⁺ (J z), without forming N."""
-    result: FloatArray = vector - pseudo_inverse @ (jacobian @ vector)
+    """N z = z − J⁺ (J z), without forming N; a new array."""
+    result: FloatArray = _kernel.project_null_space(
+        np.ascontiguousarray(jacobian, dtype=np.float64),
+        np.ascontiguousarray(pseudo_inverse, dtype=np.float64),
+        np.ascontiguousarray(vector, dtype=np.float64),
+    )
     return result
 
 
@@ -85,13 +79,11 @@ def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
     """Scale ``vector`` in place, uniformly, so that no element exceeds ``limit`` in magnitude.
 
     Uniform scaling keeps the direction, so a null-space vector stays in the null space.
-    Returns True when it was scaled.
+    Returns True when it was scaled. ``vector``: a float64 numpy array.
     """
-    largest = float(abs(vector).max())
-    if largest <= limit:
-        return False
-    vector *= limit / largest
-    return True
+    if not (isinstance(vector, np.ndarray) and vector.dtype == np.float64):
+        raise TypeError("vector: expected a float64 numpy array (scaled in place)")
+    return bool(_kernel.scale_to_max_abs(vector, float(limit)))
 
 
 # ----------------------------------------------------------------------------- Eq. (2)

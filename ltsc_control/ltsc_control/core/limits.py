@@ -21,18 +21,18 @@ gives √det(J Jᵀ) for status displays.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
+from ltsc_control.core import cycle_kernel as _kernel
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.params import param, validate_fields
 
 FloatArray = npt.NDArray[np.float64]
 
 VELOCITY_LIMIT_MODES = ("uniform", "per_joint")
-_NEGLIGIBLE_STEP = 1e-15  # rad per cycle: a joint moving less than this never limits α
 
 
 @dataclass(frozen=True)
@@ -121,6 +121,7 @@ class JointLimits:
     lower/upper: URDF limits shrunk by the margin (the band commands stay in);
     hard_lower/hard_upper: URDF limits; velocity: allowed |q̇| per joint.
     center/half_width: the band as centre ± half width; inverse_velocity: 1/velocity.
+    The functions below run compiled (``cycle_kernel``): arrays are float64.
     """
 
     lower: FloatArray
@@ -163,9 +164,35 @@ class JointLimits:
             array.setflags(write=False)
         return cls(uniform_velocity_scaling=params.velocity_limit_mode == "uniform", **arrays)
 
+    bounds: FloatArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # All of the above as one read-only (8, n) array, for ``cycle_kernel.joint_command``.
+        bounds = _kernel.pack_bounds(
+            self.lower,
+            self.upper,
+            self.hard_lower,
+            self.hard_upper,
+            self.center,
+            self.half_width,
+            self.velocity,
+            self.inverse_velocity,
+        )
+        object.__setattr__(self, "bounds", bounds)
+
     def in_band(self, q: FloatArray) -> bool:
-        """True if every joint of ``q`` (rad) is inside the margin band."""
-        return bool((abs(q - self.center) <= self.half_width).all())
+        """True if every joint of ``q`` (rad) is inside the margin band (False for NaN)."""
+        return bool(_kernel.in_band(_as_float(q), self.center, self.half_width))
+
+
+def _as_float(values: FloatArray) -> FloatArray:
+    """A C-contiguous float64 view or copy (the compiled functions' argument type)."""
+    return np.ascontiguousarray(values, dtype=np.float64)
+
+
+def _check_in_place(values: FloatArray, name: str) -> None:
+    if not (isinstance(values, np.ndarray) and values.dtype == np.float64):
+        raise TypeError(f"{name}: expected a float64 numpy array (changed in place)")
 
 
 def limit_joint_velocity(qdot: FloatArray, limits: JointLimits) -> bool:
@@ -173,14 +200,12 @@ def limit_joint_velocity(qdot: FloatArray, limits: JointLimits) -> bool:
 
     Uniform mode scales the whole vector by min_i(v_i / |q̇_i|); per-joint mode clips.
     """
-    ratio = float((abs(qdot) * limits.inverse_velocity).max())
-    if ratio <= 1.0:
-        return False
-    if limits.uniform_velocity_scaling:
-        qdot *= 1.0 / ratio
-    else:
-        np.clip(qdot, -limits.velocity, limits.velocity, out=qdot)
-    return True
+    _check_in_place(qdot, "qdot")
+    return bool(
+        _kernel.limit_joint_velocity(
+            qdot, limits.velocity, limits.inverse_velocity, limits.uniform_velocity_scaling
+        )
+    )
 
 
 def clamp_joint_positions(q: FloatArray, q_cmd: FloatArray, limits: JointLimits) -> bool:
@@ -189,14 +214,12 @@ def clamp_joint_positions(q: FloatArray, q_cmd: FloatArray, limits: JointLimits)
     A joint of ``q`` (current estimate) already outside the band may stay where it is but
     not move further out; nothing leaves the URDF limits.
     """
-    if limits.in_band(q_cmd):  # the usual case: nothing to do
-        return False
-    lower = np.minimum(limits.lower, np.maximum(q, limits.hard_lower))
-    upper = np.maximum(limits.upper, np.minimum(q, limits.hard_upper))
-    clamped = bool(np.any(q_cmd < lower) or np.any(q_cmd > upper))
-    if clamped:
-        np.minimum(np.maximum(q_cmd, lower, out=q_cmd), upper, out=q_cmd)
-    return clamped
+    _check_in_place(q_cmd, "q_cmd")
+    return bool(
+        _kernel.clamp_joint_positions(
+            _as_float(q), q_cmd, limits.lower, limits.upper, limits.hard_lower, limits.hard_upper
+        )
+    )
 
 
 def null_space_limit_scale(
@@ -207,16 +230,17 @@ def null_space_limit_scale(
     A joint moving inward (or not at all) never limits α. Scaling a null-space q̇ by α keeps
     the tip pose: reshaping stops at the joint limit instead of breaking the held pose.
     """
-    step = cycle_time * qdot
-    if limits.in_band(q + step):  # the usual case
-        return 1.0
-    room = np.where(step > 0.0, limits.upper - q, q - limits.lower)
-    magnitude = np.abs(step)
-    moving = magnitude > _NEGLIGIBLE_STEP
-    if not moving.any():
-        return 1.0
-    alpha = float(np.min(room[moving] / magnitude[moving]))
-    return min(1.0, max(0.0, alpha))
+    return float(
+        _kernel.null_space_limit_scale(
+            _as_float(q),
+            _as_float(qdot),
+            float(cycle_time),
+            limits.lower,
+            limits.upper,
+            limits.center,
+            limits.half_width,
+        )
+    )
 
 
 def limit_workspace_velocity(

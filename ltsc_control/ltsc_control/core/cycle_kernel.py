@@ -1,0 +1,317 @@
+"""The compiled inner part of one control cycle (numba): Eq. (2)–(4) and the joint limits.
+
+One control cycle works on 6- and 7-element vectors, where every numpy call costs about a
+microsecond of interpreter overhead whatever it computes; the cycle made of some thirty
+such calls cost 22–45 µs (bench/README.md). The functions here are the same mathematics
+compiled once by numba (``cache=True``: compiled on first use, then loaded from
+``__pycache__``), called once per cycle by :meth:`LearnedTaskSpaceController.step` through
+:func:`joint_command`.
+
+They are the only implementation: ``laws.damped_pseudo_inverse``, ``laws.project_null_space``,
+``laws.scale_to_max_abs`` and the joint-limit functions of ``limits`` call them, so the
+tests of those (against independent calculations) test these too.
+
+Arrays are float64; the functions never allocate Python objects in the loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+NEGLIGIBLE_STEP = 1e-15  # rad per cycle: a joint moving less than this never limits α
+
+# Bits of the flags returned by joint_command.
+JOINT_LIMIT = 1  # a joint command was clamped to the margin band
+VELOCITY_LIMIT = 2  # q̇ was scaled or clipped to the joint velocity limits
+NULL_SPACE_LIMIT = 4  # the reshaping term was slowed or stopped at the margin band
+NON_FINITE = 8  # the command was not finite: q_cmd = q̂, q̇ = 0
+
+
+def _compiled(function: _F) -> _F:
+    """numba ``njit`` (nopython, cached on disk), keeping the Python signature for mypy."""
+    return cast(_F, numba.njit(cache=True, nogil=True)(function))
+
+
+# ----------------------------------------------------------------------------- Eq. (2)
+
+
+@_compiled
+def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
+    """J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (Eq. 2), shape (n, m), by a Cholesky factorisation.
+
+    J Jᵀ + λ² I is symmetric positive definite for λ > 0; should rounding make a pivot
+    non-positive (λ ≈ 0 at a singularity) the general solver (LU) is used instead.
+    """
+    m, n = jacobian.shape
+    gram = np.empty((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += jacobian[i, k] * jacobian[j, k]
+            gram[i, j] = s
+            gram[j, i] = s
+        gram[i, i] += damping * damping
+    # Cholesky G = L Lᵀ (lower triangle of `factor`).
+    factor = np.zeros((m, m))
+    for j in range(m):
+        s = gram[j, j]
+        for k in range(j):
+            s -= factor[j, k] * factor[j, k]
+        if not s > 0.0:  # also catches NaN
+            solution = np.linalg.solve(gram, np.ascontiguousarray(jacobian))
+            return np.ascontiguousarray(solution.T).astype(np.float64)
+        d = np.sqrt(s)
+        factor[j, j] = d
+        for i in range(j + 1, m):
+            s = gram[i, j]
+            for k in range(j):
+                s -= factor[i, k] * factor[j, k]
+            factor[i, j] = s / d
+    # Solve L Lᵀ X = J column by column; the result is Xᵀ (n, m).
+    out = np.empty((n, m))
+    y = np.empty(m)
+    for c in range(n):
+        for i in range(m):
+            s = jacobian[i, c]
+            for k in range(i):
+                s -= factor[i, k] * y[k]
+            y[i] = s / factor[i, i]
+        for i in range(m - 1, -1, -1):
+            s = y[i]
+            for k in range(i + 1, m):
+                s -= factor[k, i] * out[c, k]
+            out[c, i] = s / factor[i, i]
+    return out
+
+
+@_compiled
+def project_null_space(
+    jacobian: FloatArray, pseudo_inverse: FloatArray, vector: FloatArray
+) -> FloatArray:
+    """N z = z − J⁺ (J z) (Eq. 4), without forming N; a new array."""
+    m, n = jacobian.shape
+    jz = np.zeros(m)
+    for i in range(m):
+        s = 0.0
+        for k in range(n):
+            s += jacobian[i, k] * vector[k]
+        jz[i] = s
+    out = np.empty(n)
+    for i in range(n):
+        s = vector[i]
+        for k in range(m):
+            s -= pseudo_inverse[i, k] * jz[k]
+        out[i] = s
+    return out
+
+
+@_compiled
+def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
+    """Scale ``vector`` in place, uniformly, so no element exceeds ``limit``; True if scaled."""
+    largest = 0.0
+    for value in vector:
+        if abs(value) > largest or value != value:  # NaN propagates as in numpy's max
+            largest = abs(value)
+    if largest <= limit:
+        return False
+    factor = limit / largest
+    for i in range(vector.shape[0]):
+        vector[i] *= factor
+    return True
+
+
+# ----------------------------------------------------------------------------- joint limits
+
+
+@_compiled
+def in_band(q: FloatArray, center: FloatArray, half_width: FloatArray) -> bool:
+    """True if every joint of ``q`` is inside centre ± half width (False for NaN)."""
+    for i in range(q.shape[0]):  # noqa: SIM110 - numba compiles loops, not all(generator)
+        if not abs(q[i] - center[i]) <= half_width[i]:
+            return False
+    return True
+
+
+@_compiled
+def limit_joint_velocity(
+    qdot: FloatArray, velocity: FloatArray, inverse_velocity: FloatArray, uniform: bool
+) -> bool:
+    """|q̇_i| ≤ velocity_i, in place: one factor for all (uniform) or per joint; True if so."""
+    ratio = 0.0
+    for i in range(qdot.shape[0]):
+        r = abs(qdot[i]) * inverse_velocity[i]
+        if r > ratio or r != r:
+            ratio = r
+    if ratio <= 1.0:
+        return False
+    if uniform:
+        factor = 1.0 / ratio
+        for i in range(qdot.shape[0]):
+            qdot[i] *= factor
+    else:
+        for i in range(qdot.shape[0]):
+            qdot[i] = min(max(qdot[i], -velocity[i]), velocity[i])
+    return True
+
+
+@_compiled
+def clamp_joint_positions(
+    q: FloatArray,
+    q_cmd: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    hard_lower: FloatArray,
+    hard_upper: FloatArray,
+) -> bool:
+    """Clamp ``q_cmd`` in place to the band; a joint of q already outside may stay, not go
+    further out, and nothing leaves the URDF limits. True if any joint was clamped."""
+    clamped = False
+    for i in range(q.shape[0]):
+        low = min(lower[i], max(q[i], hard_lower[i]))
+        high = max(upper[i], min(q[i], hard_upper[i]))
+        if q_cmd[i] < low:
+            q_cmd[i] = low
+            clamped = True
+        elif q_cmd[i] > high:
+            q_cmd[i] = high
+            clamped = True
+    return clamped
+
+
+@_compiled
+def null_space_limit_scale(
+    q: FloatArray,
+    qdot: FloatArray,
+    cycle_time: float,
+    lower: FloatArray,
+    upper: FloatArray,
+    center: FloatArray,
+    half_width: FloatArray,
+) -> float:
+    """Largest α in [0, 1] with q + Ts·α·q̇ in the band for every joint moving outward."""
+    inside = True
+    for i in range(q.shape[0]):
+        if not abs(q[i] + cycle_time * qdot[i] - center[i]) <= half_width[i]:
+            inside = False
+            break
+    if inside:
+        return 1.0
+    alpha = np.inf
+    for i in range(q.shape[0]):
+        step = cycle_time * qdot[i]
+        magnitude = abs(step)
+        if magnitude > NEGLIGIBLE_STEP:
+            room = upper[i] - q[i] if step > 0.0 else q[i] - lower[i]
+            alpha = min(alpha, room / magnitude)
+    if alpha == np.inf:
+        return 1.0
+    return min(1.0, max(0.0, alpha))
+
+
+# ----------------------------------------------------------------------------- one cycle
+
+
+def pack_bounds(
+    lower: FloatArray,
+    upper: FloatArray,
+    hard_lower: FloatArray,
+    hard_upper: FloatArray,
+    center: FloatArray,
+    half_width: FloatArray,
+    velocity: FloatArray,
+    inverse_velocity: FloatArray,
+) -> FloatArray:
+    """The joint bounds as one read-only (8, n) array, the ``bounds`` of :func:`joint_command`
+    (rows: band lower, upper, URDF lower, upper (rad), band centre, half width (rad),
+    velocity limit (rad/s), its inverse (s/rad)); one argument instead of eight is cheaper
+    to pass to compiled code."""
+    rows = (lower, upper, hard_lower, hard_upper, center, half_width, velocity, inverse_velocity)
+    bounds = np.ascontiguousarray(np.vstack(rows), dtype=np.float64)
+    bounds.setflags(write=False)
+    return bounds
+
+
+@_compiled
+def joint_command(
+    q: FloatArray,
+    jacobian: FloatArray,
+    twist: FloatArray,
+    reshaping_input: FloatArray,
+    has_reshaping: bool,
+    damping: float,
+    null_space_damping: float,
+    qdot_max: float,
+    cycle_time: float,
+    bounds: FloatArray,
+    uniform_velocity: bool,
+) -> tuple[FloatArray, FloatArray, int]:
+    """q_cmd and q̇ of one cycle from the twist and the (unprojected) reshaping vector z.
+
+    q̇ = J⁺_λ ẋ (Eq. 2) + α · s(N z) with N = I − J⁺_λN J (Eq. 3–4), s the uniform
+    scaling to |q̇_i| ≤ q̇_max, α the null-space limit; then the joint velocity limit,
+    q_cmd = q̂ + Ts q̇ and the clamp to the band (see ``controller`` for the order).
+    ``bounds`` holds the joint bounds as rows (see :func:`pack_bounds`).
+    Returns (q_cmd, q̇, flags) with the bits JOINT_LIMIT, VELOCITY_LIMIT,
+    NULL_SPACE_LIMIT, NON_FINITE; a non-finite result gives q_cmd = q̂, q̇ = 0.
+    """
+    lower, upper, hard_lower, hard_upper = bounds[0], bounds[1], bounds[2], bounds[3]
+    center, half_width, velocity, inverse_velocity = bounds[4], bounds[5], bounds[6], bounds[7]
+    n = q.shape[0]
+    m = twist.shape[0]
+    pinv = damped_pseudo_inverse(jacobian, damping)
+    task = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for k in range(m):
+            s += pinv[i, k] * twist[k]
+        task[i] = s
+    flags = 0
+    if has_reshaping:
+        if null_space_damping == damping:
+            projector_pinv = pinv
+        else:
+            projector_pinv = damped_pseudo_inverse(jacobian, null_space_damping)
+        reshaping = project_null_space(jacobian, projector_pinv, reshaping_input)
+        scale_to_max_abs(reshaping, qdot_max)
+        qdot = task + reshaping
+    else:
+        reshaping = np.zeros(n)
+        qdot = task.copy()
+    q_cmd = q + cycle_time * qdot
+    if in_band(q_cmd, center, half_width):  # the usual case: no position limit can act
+        if limit_joint_velocity(qdot, velocity, inverse_velocity, uniform_velocity):
+            flags |= VELOCITY_LIMIT  # a shorter step along the same segment stays in the band
+            q_cmd = q + cycle_time * qdot
+    else:
+        if has_reshaping:  # reshaping stops at the margin band instead of being clamped
+            alpha = null_space_limit_scale(
+                q + cycle_time * task, reshaping, cycle_time, lower, upper, center, half_width
+            )
+            if alpha < 1.0:
+                flags |= NULL_SPACE_LIMIT
+                qdot = task + alpha * reshaping
+        if limit_joint_velocity(qdot, velocity, inverse_velocity, uniform_velocity):
+            flags |= VELOCITY_LIMIT
+        q_cmd = q + cycle_time * qdot
+        if clamp_joint_positions(q, q_cmd, lower, upper, hard_lower, hard_upper):
+            flags |= JOINT_LIMIT
+            qdot = (q_cmd - q) / cycle_time
+    finite = True
+    for i in range(n):
+        if not (np.isfinite(q_cmd[i]) and np.isfinite(qdot[i])):
+            finite = False
+    for k in range(m):
+        if not np.isfinite(twist[k]):
+            finite = False
+    if not finite:  # never emit NaN/inf
+        return q.copy(), np.zeros(n), flags | NON_FINITE
+    return q_cmd, qdot, flags
