@@ -253,8 +253,7 @@ class LearnedTaskSpaceController:
         self._bounds = self._limits.bounds
         self._zero_wrench = np.zeros(6)
         self._zero_wrench.setflags(write=False)
-        self._no_reshaping = np.zeros(kinematics.nq)
-        self._no_reshaping.setflags(write=False)
+        self._no_reshaping = np.zeros(kinematics.nq)  # never written (writable: one signature)
         self._library: RecordLibrary | None = None
         self._records: tuple[PoseRecord, ...] = ()
         self._state = kinematics.compute(self._check_configuration(q_initial, "q_initial"))
@@ -263,6 +262,25 @@ class LearnedTaskSpaceController:
         self._mode = Mode.NAIVE
         self._task_mode = Mode.NAIVE
         self.set_mode(mode)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (first run on this machine) or load the compiled cycle now, not in the
+        first control cycle; no state changes."""
+        state = self._state
+        _kernel.joint_command(
+            state.q,
+            state.jacobian,
+            np.zeros(6),
+            np.zeros(self._kinematics.nq),
+            True,
+            self._damping,
+            self._null_space_damping,
+            self._qdot_max,
+            self._ts,
+            self._bounds,
+            self._limits.uniform_velocity_scaling,
+        )
 
     @classmethod
     def from_params(
