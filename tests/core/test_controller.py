@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
 from pathlib import Path
@@ -535,7 +534,7 @@ def test_results_are_owned_by_the_caller(kin: RobotKinematics) -> None:
     controller = make(kin)
     result = controller.step([1.0, 0, 0, 0, 0, 0])
     assert isinstance(result, StepResult)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):
         result.joint_limit = True  # type: ignore[misc]
     result.q_cmd[:] = 0.0
     result.qdot[:] = 0.0
