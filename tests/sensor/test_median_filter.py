@@ -15,7 +15,7 @@ from ltsc_ftsensor_sim.sensor.median_filter import (
 )
 
 
-@pytest.mark.parametrize("window", [1, 2, 3, 4, 7, 10, 64, 101])
+@pytest.mark.parametrize("window", [1, 2, 3, 4, 7, 10, 64, 101, 700])
 def test_equals_numpy_median_over_the_same_window_including_warm_up(window: int) -> None:
     rng = np.random.default_rng(window)
     stream = rng.normal(size=(3 * window + 50, 6))

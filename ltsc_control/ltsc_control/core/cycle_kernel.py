@@ -35,7 +35,7 @@ NULL_SPACE_LIMIT = 4  # the reshaping term was slowed or stopped at the margin b
 NON_FINITE = 8  # the command was not finite: q_cmd = q̂, q̇ = 0
 
 
-def _compiled(function: _F) -> _F:
+def compiled(function: _F) -> _F:
     """numba ``njit`` (nopython, cached on disk), keeping the Python signature for mypy."""
     return cast(_F, numba.njit(cache=True, nogil=True)(function))
 
@@ -43,7 +43,7 @@ def _compiled(function: _F) -> _F:
 # ----------------------------------------------------------------------------- Eq. (2)
 
 
-@_compiled
+@compiled
 def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
     """J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (Eq. 2), shape (n, m), by a Cholesky factorisation.
 
@@ -93,7 +93,7 @@ def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
     return out
 
 
-@_compiled
+@compiled
 def project_null_space(
     jacobian: FloatArray, pseudo_inverse: FloatArray, vector: FloatArray
 ) -> FloatArray:
@@ -114,7 +114,7 @@ def project_null_space(
     return out
 
 
-@_compiled
+@compiled
 def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
     """Scale ``vector`` in place, uniformly, so no element exceeds ``limit``; True if scaled."""
     largest = 0.0
@@ -132,7 +132,7 @@ def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
 # ----------------------------------------------------------------------------- joint limits
 
 
-@_compiled
+@compiled
 def in_band(q: FloatArray, center: FloatArray, half_width: FloatArray) -> bool:
     """True if every joint of ``q`` is inside centre ± half width (False for NaN)."""
     for i in range(q.shape[0]):  # noqa: SIM110 - numba compiles loops, not all(generator)
@@ -141,7 +141,7 @@ def in_band(q: FloatArray, center: FloatArray, half_width: FloatArray) -> bool:
     return True
 
 
-@_compiled
+@compiled
 def limit_joint_velocity(
     qdot: FloatArray, velocity: FloatArray, inverse_velocity: FloatArray, uniform: bool
 ) -> bool:
@@ -163,7 +163,7 @@ def limit_joint_velocity(
     return True
 
 
-@_compiled
+@compiled
 def clamp_joint_positions(
     q: FloatArray,
     q_cmd: FloatArray,
@@ -187,7 +187,7 @@ def clamp_joint_positions(
     return clamped
 
 
-@_compiled
+@compiled
 def null_space_limit_scale(
     q: FloatArray,
     qdot: FloatArray,
@@ -240,7 +240,7 @@ def pack_bounds(
     return bounds
 
 
-@_compiled
+@compiled
 def joint_command(
     q: FloatArray,
     jacobian: FloatArray,

@@ -4,13 +4,12 @@ The paper filters the user's force with a moving median over a 100 ms window; at
 rate ``rate_hz`` that is ``window = round(0.1 s * rate_hz)`` samples (100 at 1 kHz, 700 at
 the Net F/T's 7 kHz).
 
-Implementation: per channel, a sorted Python list of the window's values plus a ring
-buffer of the samples in arrival order. Each sample removes the oldest value
-(``bisect`` + ``del``) and inserts the new one (``insort``): O(log w) comparisons and one
-``memmove`` of at most w pointers. The memmove is O(w) in principle, but at w <= 7000 it
-moves at most 56 kB at memory speed, far below the interpreter cost of a pure-Python
-O(log w) structure (skiplist, two heaps with lazy deletion), which measured slower here;
-``sortedcontainers.SortedList`` uses the same list + bisect scheme for lists this short.
+Implementation: per channel, a sorted array of the window's values plus a ring buffer of
+the samples in arrival order. Each sample removes the oldest value and inserts the new one
+in one shift of the values between the two positions: O(log w) comparisons and as many
+moves as the channel's rank change (small for a smooth signal, at most w), compiled with
+numba (``_push``): 2–3 µs per six-channel sample at w = 100 or 700, mostly the call
+itself (the same scheme with Python lists, ``bisect`` and ``insort`` cost 5–6 µs).
 The median of an even count is the mean of the two middle values, as ``numpy.median``;
 during warm-up (fewer than ``window`` samples) it is the median of the samples so far.
 
@@ -22,13 +21,13 @@ window, :meth:`MovingMedianFilter.push` returns the current median unchanged, an
 from __future__ import annotations
 
 import math
-from bisect import bisect_left, insort
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from ltsc_control.core.cycle_kernel import compiled
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.params import param, validate_fields
 
@@ -104,20 +103,20 @@ class MovingMedianFilter:
 
     def __len__(self) -> int:
         """Number of samples in the window now (< window during warm-up)."""
-        return len(self._sorted[0])
+        return int(self._state[0])
 
     def reset(self) -> None:
         """Empty the window and the rejection counter."""
-        self._sorted: list[list[float]] = [[] for _ in range(self._channels)]
-        self._ring: list[list[float]] = []
-        self._oldest = 0  # index in _ring of the oldest sample once the window is full
-        self._median: list[float] = [0.0] * self._channels
+        self._sorted = np.zeros((self._channels, self._window))  # per channel, ascending
+        self._ring = np.zeros((self._window, self._channels))  # samples in arrival order
+        self._state = np.zeros(2, dtype=np.int64)  # [samples in the window, oldest in ring]
+        self._median = np.zeros(self._channels)
         self.rejected_count = 0
         self.last_sample_rejected = False
 
     def median(self) -> FloatArray:
         """Current median per channel (a copy); zeros before the first finite sample."""
-        return np.array(self._median, dtype=np.float64)
+        return self._median.copy()
 
     def push(self, sample: Sequence[float] | npt.NDArray[np.floating[Any]]) -> FloatArray:
         """Add one sample (``channels`` values) and return the median of the window.
@@ -126,34 +125,88 @@ class MovingMedianFilter:
         current median is returned, ``last_sample_rejected`` is set and ``rejected_count``
         incremented.
         """
-        if isinstance(sample, np.ndarray):
-            values: list[float] = sample.astype(np.float64, copy=False).ravel().tolist()
-        else:
-            values = [float(v) for v in sample]
-        if len(values) != self._channels:
-            raise ParameterError(f"sample: expected {self._channels} values, got {len(values)}")
-        for v in values:
-            if not math.isfinite(v):
-                self.rejected_count += 1
-                self.last_sample_rejected = True
-                return np.array(self._median, dtype=np.float64)
+        try:
+            values = np.asarray(sample, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"sample: expected {self._channels} numbers, got {sample!r}"
+            ) from None
+        if values.shape[0] != self._channels:
+            raise ParameterError(f"sample: expected {self._channels} values, got {values.shape[0]}")
+        if not _push(
+            self._sorted, self._ring, self._state, np.ascontiguousarray(values), self._median
+        ):
+            self.rejected_count += 1
+            self.last_sample_rejected = True
+            return self._median.copy()
         self.last_sample_rejected = False
-        columns = self._sorted
-        if len(self._ring) < self._window:
-            self._ring.append(values)
-        else:
-            old = self._ring[self._oldest]
-            for column, value in zip(columns, old, strict=True):
-                del column[bisect_left(column, value)]
-            self._ring[self._oldest] = values
-            self._oldest = (self._oldest + 1) % self._window
-        for column, value in zip(columns, values, strict=True):
-            insort(column, value)
-        n = len(columns[0])
-        middle = n // 2
-        if n % 2:
-            medians = [column[middle] for column in columns]
+        return self._median.copy()
+
+
+@compiled
+def _push(
+    columns: FloatArray,
+    ring: FloatArray,
+    state: npt.NDArray[np.int64],
+    values: FloatArray,
+    median: FloatArray,
+) -> bool:
+    """One sample into the window (see the module docstring); False if it is not finite.
+
+    columns (channels, w): sorted values of each channel in its first ``state[0]`` entries;
+    ring (w, channels): samples in arrival order; state: [count, oldest]; median: out.
+    """
+    channels = values.shape[0]
+    window = ring.shape[0]
+    for ch in range(channels):
+        if not np.isfinite(values[ch]):
+            return False
+    count = state[0]
+    full = count == window
+    for ch in range(channels):
+        column = columns[ch]
+        value = values[ch]
+        lo, hi = 0, count  # j = bisect_right(column[:count], value)
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if value < column[mid]:
+                hi = mid
+            else:
+                lo = mid + 1
+        j = lo
+        if not full:  # warm-up: insert at j
+            for i in range(count, j, -1):
+                column[i] = column[i - 1]
+            column[j] = value
+            continue
+        old = ring[state[1], ch]  # replace the oldest value (leftmost equal, as bisect_left)
+        lo, hi = 0, count
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if column[mid] < old:
+                lo = mid + 1
+            else:
+                hi = mid
+        p = lo
+        if j > p:  # value >= old: the values between move down by one
+            for i in range(p, j - 1):
+                column[i] = column[i + 1]
+            column[j - 1] = value
+        else:  # value < old: the values between move up by one
+            for i in range(p, j, -1):
+                column[i] = column[i - 1]
+            column[j] = value
+    if count < window:
+        ring[count] = values
+        count += 1
+        state[0] = count
+    else:
+        ring[state[1]] = values
+        state[1] = (state[1] + 1) % window
+    middle = count // 2
+    for ch in range(channels):
+        if count % 2:
+            median[ch] = columns[ch, middle]
         else:  # even count: mean of the two middle values, as numpy.median
-            medians = [(column[middle - 1] + column[middle]) / 2.0 for column in columns]
-        self._median = medians
-        return np.array(medians, dtype=np.float64)
+            median[ch] = (columns[ch, middle - 1] + columns[ch, middle]) / 2.0
+    return True
