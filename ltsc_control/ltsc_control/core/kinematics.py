@@ -151,14 +151,19 @@ class RobotKinematics:
         pin.updateFramePlacement(model, data, self._tip_id)
         jacobian = pin.getFrameJacobian(model, data, self._tip_id, _LWA)
         elbow_jacobian = pin.getJointJacobian(model, data, self._elbow_id, _LWA)[:3]
+        tip_position = self._tip_placement.translation.copy()
+        tip_rotation = self._tip_placement.rotation.copy()
+        elbow_position = self._elbow_placement.translation.copy()
+        for array in (qa, tip_position, tip_rotation, jacobian, elbow_position, elbow_jacobian):
+            array.setflags(write=False)
         return KinematicState(
-            q=_frozen(qa),
-            tip_position=_frozen(self._tip_placement.translation.copy()),
-            tip_rotation=_frozen(self._tip_placement.rotation.copy()),
-            jacobian=_frozen(jacobian),
-            elbow_position=_frozen(self._elbow_placement.translation.copy()),
-            elbow_jacobian=_frozen(elbow_jacobian),
-            _token=_BUILT_BY_COMPUTE,
+            qa,
+            tip_position,
+            tip_rotation,
+            jacobian,
+            elbow_position,
+            elbow_jacobian,
+            _BUILT_BY_COMPUTE,
         )
 
     def _forward(self, q: npt.ArrayLike) -> None:
