@@ -315,3 +315,41 @@ def joint_command(
     if not finite:  # never emit NaN/inf
         return q.copy(), np.zeros(n), flags | NON_FINITE
     return q_cmd, qdot, flags
+
+
+# ----------------------------------------------------------------------------- Eq. (1)
+
+
+@compiled
+def closest_record(
+    positions: FloatArray,
+    rotations: FloatArray,
+    count: int,
+    position: FloatArray,
+    rotation: FloatArray,
+    position_weight: float,
+    rotation_weight: float,
+) -> int:
+    """Index of the smallest d_pos · position_weight + d_rot · rotation_weight over the
+    first ``count`` rows (linear scan; ties go to the lowest index; -1 if count is 0).
+
+    positions (n, 3) m; rotations (n, 9) row-major flattened; d_rot = ||I − R_iᵀ R||_F
+    = √(2 (3 − flat(R_i) · flat(R))).
+    """
+    best = -1
+    best_score = np.inf
+    px, py, pz = position[0], position[1], position[2]
+    for i in range(count):
+        dx = positions[i, 0] - px
+        dy = positions[i, 1] - py
+        dz = positions[i, 2] - pz
+        trace = 0.0
+        for k in range(9):
+            trace += rotations[i, k] * rotation[k]
+        score = position_weight * np.sqrt(dx * dx + dy * dy + dz * dz) + rotation_weight * np.sqrt(
+            max(6.0 - 2.0 * trace, 0.0)
+        )
+        if score < best_score:
+            best_score = score
+            best = i
+    return best
