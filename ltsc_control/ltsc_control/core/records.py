@@ -13,7 +13,11 @@ reading of ``shared/method.md``: smallest ``d_pos / 0.15 m + d_rot / 0.73``.
 
 For rotations, ``||I - R||_F = sqrt(2 (3 - trace R))`` and ``trace(R_a^T R_b)`` is the dot
 product of the flattened matrices, so the library keeps positions and flattened rotations
-in numpy arrays and answers :meth:`RecordLibrary.closest` with one matrix product.
+in numpy arrays and answers :meth:`RecordLibrary.closest` with one matrix product (a
+linear scan). For large libraries :meth:`RecordLibrary.build_index` adds a k-d tree
+(scipy ``cKDTree``) that answers the same query exactly, with the same index, in
+logarithmic time; building it takes milliseconds, so it is built off the control thread
+(when the controller's snapshot is made) and any change to the library drops it.
 
 Library files are YAML, human readable and versioned (``format: ltsc-pose-library``,
 ``version: 1``), written atomically; see :meth:`RecordLibrary.to_dict` for the layout.
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import operator
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -33,6 +38,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import yaml
+from scipy.spatial import cKDTree
 
 from ltsc_control.core.errors import LibraryFileError, NonFiniteInputError, ParameterError
 from ltsc_control.core.params import from_mapping, param, validate_fields
@@ -46,6 +52,17 @@ _ROTATION_TOLERANCE = 1e-6  # max |R^T R - I| and |det R - 1| accepted as a rota
 _MIN_QUATERNION_NORM = 1e-9  # below this a quaternion has no direction: rejected
 _IDENTITY = np.eye(3)
 _BLOCK_ROWS = 4096  # rows per matrix-vector product in RecordLibrary.dissimilarities
+# RecordLibrary.closest through the k-d tree (see _KdTreeIndex). Neither number changes a
+# result, only the time: the tree answers exactly what the linear scan answers.
+_INDEX_MIN_RECORDS = 4000  # build_index builds a tree from this many records on: the
+#   crossover measured side by side (FK poses): linear 32 / 39 / 50 us at 3000 / 4000 / 5000
+#   records against the tree's 40 / 37 / 49 us (its fixed cost: scipy's query overhead)
+_INDEX_NEIGHBOURS = 8  # nearest tree neighbours scored before deciding whether a ball query
+#   is needed (16 needs it less often but costs more per query than it saves)
+_INDEX_BALL_LIMIT = 0.25  # a ball query holding more than this fraction of the records (a pose
+#   far from all of them) is abandoned for the linear scan, which is cheaper then
+_ROUNDING_BOUND = 1e-6  # closest's tolerance, x the magnitudes in a score; the rounding
+#   errors it must cover add up to ~1.2e-7 x the same (see RecordLibrary._tolerance)
 
 try:  # libyaml is ~10x faster for large libraries; the pure-Python fallback is identical
     _YamlLoader: Any = yaml.CSafeLoader
@@ -275,12 +292,29 @@ class AddResult:
     count: int
 
 
+@dataclass(frozen=True, eq=False)
+class _KdTreeIndex:
+    """The k-d tree of :meth:`RecordLibrary.build_index`; immutable, shared by copies.
+
+    tree: ``cKDTree`` of z_i = [p_i / position_threshold, flat(R_i) / rotation_threshold]
+    (its own copy of the data). neighbours: how many nearest records are scored first.
+    max_ball: above this many records in the ball query the linear scan is cheaper (a pose
+    far from every record); thresholds: those the tree was scaled with.
+    """
+
+    tree: Any
+    neighbours: int
+    max_ball: int
+    thresholds: RecordThresholds
+
+
 class RecordLibrary:
     """The recorded pairs (x_rec, q_rec), with Eq. (1) overwrite and the closest-record query.
 
     Positions, flattened rotations and configurations are kept in numpy arrays, in sync with
-    the tuple of :class:`PoseRecord`, so :meth:`closest` is one vectorised pass. Not
-    thread-safe: give the controller a :meth:`copy` (snapshot) rather than sharing one.
+    the tuple of :class:`PoseRecord`, so :meth:`closest` is one vectorised pass, or a k-d
+    tree query once :meth:`build_index` has run (large libraries). Not thread-safe: give the
+    controller a :meth:`copy` (snapshot) rather than sharing one.
     """
 
     def __init__(
@@ -300,10 +334,18 @@ class RecordLibrary:
         self._weights = np.array(
             [1.0 / self._thresholds.position_threshold, 1.0 / self._thresholds.rotation_threshold]
         )
+        self._position_weight, self._rotation_weight = (float(w) for w in self._weights)
         self._joint_names = names
         self._robot_variant = robot_variant
         self._records: list[PoseRecord] = []
+        self._index: _KdTreeIndex | None = None  # set by build_index, dropped by any change
+        self._reset_bounds()
         self._allocate(0)
+
+    def _reset_bounds(self) -> None:
+        # Upper bounds over every record stored since the last clear (for closest's tolerance):
+        self._max_position_norm = 0.0  # max |p_i| (m)
+        self._max_rotation_defect = 0.0  # max | |flat(R_i)|^2 - 3 | (~1e-16 for exact rotations)
 
     # -- storage -------------------------------------------------------------------------
 
@@ -328,10 +370,15 @@ class RecordLibrary:
         self._squared_norms[:n] = old[3][:n]
 
     def _store(self, index: int, record: PoseRecord) -> None:
+        flat = record.rotation.reshape(9)
+        squared_norm = float(record.position @ record.position)
         self._positions[index] = record.position
-        self._rotations[index] = record.rotation.reshape(9)
+        self._rotations[index] = flat
         self._q[index] = record.q
-        self._squared_norms[index] = float(record.position @ record.position)
+        self._squared_norms[index] = squared_norm
+        self._max_position_norm = max(self._max_position_norm, math.sqrt(squared_norm))
+        self._max_rotation_defect = max(self._max_rotation_defect, abs(float(flat @ flat) - 3.0))
+        self._index = None  # the records changed: the tree no longer describes them
 
     # -- properties ----------------------------------------------------------------------
 
@@ -394,18 +441,34 @@ class RecordLibrary:
         """Rows d_pos (m) and d_rot (Frobenius) of a pose to every record, shape (2, n)."""
         p = np.asarray(position, dtype=np.float64).reshape(3)
         r = np.asarray(rotation, dtype=np.float64).reshape(9)
-        n = len(self._records)
-        out = np.empty((2, n))
-        # Blocks keep OpenBLAS's gemv single-threaded: threaded, it was 10x slower on a busy CPU.
-        for start in range(0, n, _BLOCK_ROWS):
-            stop = min(start + _BLOCK_ROWS, n)
-            np.matmul(self._positions[start:stop], p, out=out[0, start:stop])
-            np.matmul(self._rotations[start:stop], r, out=out[1, start:stop])
+        return self._metrics_of(p, r, float(p @ p), None)
+
+    def _metrics_of(
+        self, p: FloatArray, r: FloatArray, pp: float, rows: npt.NDArray[np.intp] | None
+    ) -> FloatArray:
+        """d_pos and d_rot rows, shape (2, m), to every record (rows None) or to ``rows``."""
+        if rows is None:
+            n = len(self._records)
+            positions, rotations = self._positions[:n], self._rotations[:n]
+            squared_norms = self._squared_norms[:n]
+        else:
+            positions, rotations = self._positions[rows], self._rotations[rows]
+            squared_norms = self._squared_norms[rows]
+        m = positions.shape[0]
+        out = np.empty((2, m))
         # |p_i - p|^2 = |p_i|^2 - 2 p_i.p + |p|^2 ;
         # ||I - R_i^T R||_F^2 = 2 (3 - trace(R_i^T R)) with trace(R_i^T R) = flat(R_i) . flat(R)
+        if m <= _BLOCK_ROWS:
+            np.matmul(positions, p, out=out[0])
+            np.matmul(rotations, r, out=out[1])
+        else:  # blocks keep OpenBLAS's gemv single-threaded: threaded, 10x slower on a busy CPU
+            for start in range(0, m, _BLOCK_ROWS):
+                stop = min(start + _BLOCK_ROWS, m)
+                np.matmul(positions[start:stop], p, out=out[0, start:stop])
+                np.matmul(rotations[start:stop], r, out=out[1, start:stop])
         out *= -2.0
-        out[0] += self._squared_norms[:n]
-        out[0] += float(p @ p)
+        out[0] += squared_norms
+        out[0] += pp
         out[1] += 6.0
         np.maximum(out, 0.0, out=out)  # rounding can make a tiny square negative
         return np.sqrt(out, out=out)
@@ -413,12 +476,178 @@ class RecordLibrary:
     def closest(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> int | None:
         """Index of the record closest to a tip pose (base frame), or None if empty.
 
-        Closest = smallest d_pos / position_threshold + d_rot / rotation_threshold
-        (the reading of Eq. 3-5 in ``shared/method.md``); ties go to the lowest index.
+        Closest = smallest score d_pos / position_threshold + d_rot / rotation_threshold
+        (the reading of Eq. 3-5 in ``shared/method.md``). Raises NonFiniteInputError for a
+        NaN/inf pose. Never builds anything (safe on the control thread): with an index
+        (:meth:`build_index`) it queries the k-d tree, else it scans every record.
+
+        **What is returned, exactly.** The scores are first computed fast (BLAS
+        matrix-vector products, whose rounding depends on where a row sits in the array)
+        and every record whose fast score is within ``tol`` of the smallest is kept (see
+        :meth:`_tolerance`: ``tol`` exceeds, with room, the rounding errors of the scores,
+        e.g. 2e-5 with poses ~1 m from the base: 3 um of position). One kept record is the
+        answer. Several (identical or nearly
+        tied poses) are rescored with element-wise operations in a fixed order, which give
+        bit-identical scores for identical poses wherever they sit; the lowest index among
+        the smallest of those scores wins. So the answer is always *the lowest index among
+        the records of minimal rescored score*: identical poses go to the lowest index, and
+        the linear scan and the tree return the same index, bit for bit. It is the
+        real-valued score's minimiser unless two scores differ by less than rounding.
+
+        **Why the tree is exact.** With z_i = [p_i / position_threshold, flat(R_i) /
+        rotation_threshold] and ``||R_i - R||_F = ||I - R_i^T R||_F`` (R_i orthogonal),
+        ``||z_i - z|| = sqrt(a^2 + b^2) <= a + b = score_i`` (a, b: the two scaled
+        metrics). The ``_INDEX_NEIGHBOURS`` nearest records in z are scored; with the
+        smallest score s, any record that could win has ``||z_i - z|| <= s + tol`` (``tol``
+        also covers the tree's rounding and rotations orthogonal only to 1e-6). If the
+        farthest of those neighbours is beyond s + tol, every possible winner is among them;
+        otherwise one ball query of radius s + tol collects them all (or, when that ball
+        holds more than ``_INDEX_BALL_LIMIT`` of the library, the linear scan is cheaper and
+        is used).
         """
-        if not self._records:
+        n = len(self._records)
+        if not n:
             return None
-        return int((self._weights @ self._metrics(position, rotation)).argmin())
+        p = np.asarray(position, dtype=np.float64).reshape(3)
+        r = np.asarray(rotation, dtype=np.float64).reshape(9)
+        x, y, z = p.tolist()
+        pp = x * x + y * y + z * z  # Python floats: cheaper than numpy for 3 and 9 values
+        values = r.tolist()
+        rr = sum(map(operator.mul, values, values))
+        if not (math.isfinite(pp) and math.isfinite(rr)):  # NaN/inf in p or R (or |p| > 1e150)
+            raise NonFiniteInputError(
+                f"closest: the pose must be finite, got p = {p.tolist()}, R = {r.tolist()}"
+            )
+        if n == 1:
+            return 0
+        tol = self._tolerance(pp, rr)
+        index = self._index
+        if index is not None:
+            return self._closest_indexed(index, p, r, pp, tol)
+        return self._closest_linear(p, r, pp, tol)
+
+    def _tolerance(self, pp: float, rr: float) -> float:
+        """Score margin of :meth:`closest` for a query with |p|^2 = pp and |flat(R)|^2 = rr.
+
+        closest needs it to exceed the difference between two computations of a score (the
+        fast one and the rescoring: 2 errors), each against the real value (2 more), plus
+        the tree's rounding. A computed d_pos^2 = |p_i|^2 - 2 p_i.p + |p|^2 (a 3-term dot
+        product and two additions) is off by < 4e-16 (|p_i| + |p|)^2, d_rot^2 = 6 - 2
+        flat(R_i).flat(R) (9 terms) by < 7.5e-15 ~ 6e-16 (|R_i| + |R|)^2; after the square
+        root (1/2-Holder: an error e of the square moves the root by <= sqrt(e), also near
+        zero) < 2.5e-8 (|p_i| + |p|) and 2.5e-8 (|R_i| + |R|). So four errors stay below
+        1e-7 M, M = (|p_i| + |p|) / position_threshold + (|R_i| + |R|) / rotation_threshold,
+        and the tree's (~1e-15 M) too: _ROUNDING_BOUND M, with the library's largest |p_i|
+        and |R_i|, leaves a factor 10. The last term bounds the gap between
+        6 - 2 flat(R_i).flat(R) and ||R_i - R||_F^2 = |R_i|^2 + |R|^2 - 2 flat(R_i).flat(R)
+        (the tree's metric), nonzero for matrices orthogonal only to the accepted 1e-6.
+        """
+        wp, wr = self._position_weight, self._rotation_weight
+        defect = self._max_rotation_defect
+        magnitudes = (self._max_position_norm + math.sqrt(pp)) * wp + (
+            math.sqrt(3.0 + defect) + math.sqrt(rr)
+        ) * wr
+        return _ROUNDING_BOUND * magnitudes + 2.0 * math.sqrt(defect + abs(rr - 3.0)) * wr
+
+    def _closest_linear(self, p: FloatArray, r: FloatArray, pp: float, tol: float) -> int:
+        """closest() by scoring every record (no index)."""
+        scores = self._weights @ self._metrics_of(p, r, pp, None)
+        return self._pick(scores, None, p, r, pp, tol)
+
+    def _closest_indexed(
+        self, index: _KdTreeIndex, p: FloatArray, r: FloatArray, pp: float, tol: float
+    ) -> int:
+        """closest() through the k-d tree; the same index as _closest_linear (see closest)."""
+        tree = index.tree
+        z = np.concatenate((p * self._position_weight, r * self._rotation_weight))
+        distances, rows = tree.query(z, k=index.neighbours)
+        rows = np.atleast_1d(rows)
+        scores = self._weights @ self._metrics_of(p, r, pp, rows)
+        radius = float(scores.min()) + tol
+        if float(np.atleast_1d(distances)[-1]) <= radius:  # a winner may lie farther out
+            if tree.query_ball_point(z, radius, return_length=True) > index.max_ball:
+                return self._closest_linear(p, r, pp, tol)
+            rows = np.asarray(tree.query_ball_point(z, radius), dtype=np.intp)
+            scores = self._weights @ self._metrics_of(p, r, pp, rows)
+        return self._pick(scores, rows, p, r, pp, tol)
+
+    def _pick(
+        self,
+        scores: FloatArray,
+        rows: npt.NDArray[np.intp] | None,
+        p: FloatArray,
+        r: FloatArray,
+        pp: float,
+        tol: float,
+    ) -> int:
+        """The answer among candidates (``rows``, or all records if None) holding every winner.
+
+        scores: the fast scores of the candidates. Keeps those within ``tol`` of the
+        smallest; one is the answer, several go to :meth:`_lowest_of_minimal`.
+        """
+        best = int(scores.argmin())
+        within = scores <= float(scores[best]) + tol
+        if np.count_nonzero(within) == 1:
+            return best if rows is None else int(rows[best])
+        near = np.flatnonzero(within)
+        candidates = near if rows is None else np.sort(rows[near])
+        return self._lowest_of_minimal(candidates, p, r, pp)
+
+    def _lowest_of_minimal(
+        self, candidates: npt.NDArray[np.intp], p: FloatArray, r: FloatArray, pp: float
+    ) -> int:
+        """Lowest index among ``candidates`` (ascending) of minimal score, rescored so that a
+        record's score depends only on its pose: element-wise operations (each rounded once,
+        in a fixed order), no BLAS."""
+        positions, rotations = self._positions[candidates], self._rotations[candidates]
+        p_values, r_values = p.tolist(), r.tolist()
+        dot = positions[:, 0] * p_values[0]
+        for j in (1, 2):
+            dot += positions[:, j] * p_values[j]
+        squared_position = dot * -2.0
+        squared_position += self._squared_norms[candidates]
+        squared_position += pp
+        dot = rotations[:, 0] * r_values[0]
+        for j in range(1, 9):
+            dot += rotations[:, j] * r_values[j]
+        squared_rotation = dot * -2.0
+        squared_rotation += 6.0
+        scores = np.sqrt(np.maximum(squared_position, 0.0)) * self._position_weight
+        scores += np.sqrt(np.maximum(squared_rotation, 0.0)) * self._rotation_weight
+        return int(candidates[int(scores.argmin())])  # argmin: the first of equal minima
+
+    # -- index ---------------------------------------------------------------------------
+
+    def build_index(self) -> None:
+        """Build the k-d tree :meth:`closest` then uses, if the library is large enough.
+
+        Idempotent: nothing happens if a current index exists or the library has fewer than
+        ``_INDEX_MIN_RECORDS`` records (the linear scan is faster there). Takes a few ms at
+        10 000 records, tens of ms at 100 000: call it off the control thread. :meth:`add`
+        and :meth:`clear` drop the index (closest scans again until the next call);
+        :meth:`copy` and :meth:`replace_with` share the other library's (it is immutable).
+        Results never depend on whether an index exists (see :meth:`closest`).
+        """
+        n = len(self._records)
+        if self._index is not None or n < _INDEX_MIN_RECORDS:
+            return
+        z = np.hstack(
+            (
+                self._positions[:n] * self._position_weight,
+                self._rotations[:n] * self._rotation_weight,
+            )
+        )
+        self._index = _KdTreeIndex(
+            tree=cKDTree(z),
+            neighbours=min(_INDEX_NEIGHBOURS, n),
+            max_ball=max(int(_INDEX_BALL_LIMIT * n), _INDEX_NEIGHBOURS),
+            thresholds=self._thresholds,
+        )
+
+    @property
+    def indexed(self) -> bool:
+        """True when :meth:`closest` answers through a current k-d tree (:meth:`build_index`)."""
+        return self._index is not None
 
     def closest_record(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> PoseRecord | None:
         """The record at :meth:`closest`, or None if the library is empty."""
@@ -458,12 +687,14 @@ class RecordLibrary:
         return AddResult(index=n, overwritten=False, count=n + 1)
 
     def clear(self) -> None:
-        """Remove every record."""
+        """Remove every record (and the index)."""
         self._records = []
+        self._index = None
+        self._reset_bounds()
         self._allocate(0)
 
     def copy(self) -> RecordLibrary:
-        """An independent copy (records are immutable and shared)."""
+        """An independent copy (records and a current index are immutable and shared)."""
         other = RecordLibrary(
             self._thresholds, self._joint_names, robot_variant=self._robot_variant
         )
@@ -474,7 +705,9 @@ class RecordLibrary:
         """Take all records of ``other`` (all or nothing); joint names must match.
 
         Thresholds stay those of this library; the robot variant is taken from ``other``
-        when it names one. Use with :meth:`load` to reload a library in place.
+        when it names one. A current index of ``other`` is shared when its thresholds are
+        this library's (else this library has none until :meth:`build_index`). Use with
+        :meth:`load` to reload a library in place.
         """
         if other.joint_names != self._joint_names:
             raise LibraryFileError(
@@ -501,6 +734,10 @@ class RecordLibrary:
         )
         self._records = records
         self._positions, self._rotations, self._q, self._squared_norms = arrays
+        self._max_position_norm = other._max_position_norm
+        self._max_rotation_defect = other._max_rotation_defect
+        index = other._index
+        self._index = index if index is not None and index.thresholds == self._thresholds else None
         if other.robot_variant is not None:
             self._robot_variant = other.robot_variant
 
