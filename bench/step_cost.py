@@ -8,6 +8,13 @@ for the tip (target = current tip pose moved by the commanded twist over Ts) and
 task toward the same recorded configuration, on the same URDF and state, with pink's
 default configuration and velocity limits, solved by DAQP.
 
+Every library has had ``RecordLibrary.build_index()`` called, as the controller's snapshot
+has: from the crossover (``records._INDEX_MIN_RECORDS``) on, ``closest`` answers through
+the k-d tree, below it by the linear scan. ``closest_<n>`` is that search;
+``closest_linear_<n>`` the linear scan on the same records (a library without an index),
+side by side; the build time of each index and a check that both give the same index on
+50 poses are in the JSON (``index``).
+
 All cases are measured in interleaved rounds (a batch of each case per round), so load on
 the machine hits them alike. Each step is timed alone with ``perf_counter_ns``.
 
@@ -30,6 +37,7 @@ import benchlib
 import numpy as np
 import numpy.typing as npt
 from benchlib import Report, Target, print_table, print_targets, summary_us
+from ltsc_control.core import records as records_module
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.records import PoseRecord, RecordLibrary
@@ -43,7 +51,7 @@ Q_START = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
 #: Handle wrench of every step [f (N); τ (N·m)]: a moderate push, below the speed saturation.
 WRENCH = np.array([4.0, -3.0, 2.0, 0.10, -0.05, 0.08])
 RECORD_COUNTS_FULL = (1, 10, 100, 1_000, 10_000, 100_000)
-RECORD_COUNTS_QUICK = (1, 100, 1_000)
+RECORD_COUNTS_QUICK = (1, 100, 5_000)  # 5 000: above the crossover, so the tree runs too
 
 
 def random_records(kinematics: RobotKinematics, count: int, seed: int) -> list[PoseRecord]:
@@ -93,73 +101,33 @@ def closest_case(name: str, kinematics: RobotKinematics, library: RecordLibrary)
     return Case(name, lambda: None, lambda: library.closest(p, R), [])
 
 
-class KdTreeClosest:
-    """A *proposal* for ``RecordLibrary.closest`` (records.py), measured here only: exact
-    closest record by d_pos/0.15 + d_rot/0.73 through a k-d tree (scipy) in the scaled
-    12-D embedding z = [p / 0.15, flat(R) / 0.73]. There ‖z_i − z‖ = √(a² + b²) ≤ a + b =
-    score (a, b: the two scaled metrics), so once ``k`` tree neighbours are scored exactly,
-    no record farther than the best score in z can beat it: done if the k-th neighbour is
-    that far, else one ball query of that radius finishes exactly."""
-
-    def __init__(self, library: RecordLibrary, k: int = 8) -> None:
-        from scipy.spatial import cKDTree
-
-        thresholds = library.thresholds
-        self._wp = 1.0 / thresholds.position_threshold
-        self._wr = 1.0 / thresholds.rotation_threshold
-        self._positions = np.array(library.positions)
-        self._rotations = np.array([r.rotation.reshape(9) for r in library.records])
-        z = np.hstack([self._positions * self._wp, self._rotations * self._wr])
-        self._tree = cKDTree(z)
-        self._k = min(k, len(library))
-
-    def _scores(self, index: npt.NDArray[np.intp], p: FloatArray, r: FloatArray) -> FloatArray:
-        d = self._positions[index] - p
-        d_pos = np.sqrt(np.einsum("ij,ij->i", d, d))
-        d_rot = np.sqrt(np.maximum(6.0 - 2.0 * (self._rotations[index] @ r), 0.0))
-        scores: FloatArray = d_pos * self._wp + d_rot * self._wr
-        return scores
-
-    def closest(self, position: FloatArray, rotation: FloatArray) -> int:
-        r = rotation.reshape(9)
-        z = np.concatenate([position * self._wp, r * self._wr])
-        distances, index = self._tree.query(z, k=self._k)
-        index = np.atleast_1d(index)
-        scores = self._scores(index, position, r)
-        best = int(np.argmin(scores))
-        if np.atleast_1d(distances)[-1] >= scores[best]:
-            return int(index[best])
-        ball = np.asarray(self._tree.query_ball_point(z, float(scores[best])), dtype=np.intp)
-        scores = self._scores(ball, position, r)
-        return int(ball[np.argmin(scores)])
-
-
-def proposal_cases(
-    kinematics: RobotKinematics, params: ControllerParams, libraries: dict[int, RecordLibrary]
-) -> tuple[list[Case], dict[str, Any]]:
-    """The proposal above next to what it would replace, with agreement checks."""
-    state = kinematics.compute(Q_START)
-    p, R = state.tip_position, state.tip_rotation
-    checks: dict[str, Any] = {}
-    cases: list[Case] = []
+def build_indexes(
+    kinematics: RobotKinematics, libraries: dict[int, RecordLibrary]
+) -> dict[str, Any]:
+    """``build_index()`` on every library (median of 3 builds timed) and an agreement check."""
     rng = np.random.default_rng(7)
+    queries = [kinematics.compute(Q_START + rng.normal(0.0, 0.3, 7)) for _ in range(50)]
+    figures: dict[str, Any] = {"min_records": records_module._INDEX_MIN_RECORDS, "sizes": {}}
     for n, library in libraries.items():
-        if n < 1_000:
-            continue
-        t0 = time.perf_counter()
-        tree = KdTreeClosest(library)
-        build_ms = 1e3 * (time.perf_counter() - t0)
-        queries = [kinematics.compute(Q_START + rng.normal(0.0, 0.3, 7)) for _ in range(50)]
-        agree = all(
-            tree.closest(s.tip_position, s.tip_rotation)
-            == library.closest(s.tip_position, s.tip_rotation)
+        builds = []
+        for _ in range(3):
+            fresh = RecordLibrary.from_records(library.records)  # no index yet
+            t0 = time.perf_counter()
+            fresh.build_index()
+            builds.append(1e3 * (time.perf_counter() - t0))
+        library.build_index()
+        linear = RecordLibrary.from_records(library.records)
+        same = all(
+            library.closest(s.tip_position, s.tip_rotation)
+            == linear.closest(s.tip_position, s.tip_rotation)
             for s in queries
         )
-        checks[f"kdtree_{n}"] = {"build_ms": build_ms, "same_index_as_library_50_poses": agree}
-        cases.append(
-            Case(f"closest_kdtree_{n} (proposal)", lambda: None, lambda t=tree: t.closest(p, R), [])
-        )
-    return cases, checks
+        figures["sizes"][str(n)] = {
+            "indexed": library.indexed,
+            "build_ms": float(np.median(builds)) if library.indexed else 0.0,
+            "same_index_as_linear_50_poses": same,
+        }
+    return figures
 
 
 class PinkStep:
@@ -274,6 +242,12 @@ def main(argv: list[str] | None = None) -> int:
         f"{time.perf_counter() - t0:.1f} s"
     )
     libraries = {n: RecordLibrary.from_records(all_records[:n]) for n in counts}
+    index_figures = build_indexes(kinematics, libraries)  # as the controller's snapshot has it
+    linear_libraries = {n: RecordLibrary.from_records(all_records[:n]) for n in counts}
+    for n, entry in index_figures["sizes"].items():
+        built = f"k-d tree built in {entry['build_ms']:.1f} ms" if entry["indexed"] else "no index"
+        same = entry["same_index_as_linear_50_poses"]
+        print(f"{n} records: {built}, same index as the linear scan on 50 poses: {same}")
 
     # The record the learned law uses from Q_START with 100 records (or the largest quick
     # count below it): pink's posture task aims at the same configuration.
@@ -293,9 +267,9 @@ def main(argv: list[str] | None = None) -> int:
         controller_case(f"learned_{n}", kinematics, params, Mode.LEARNED, libraries[n])
         for n in counts
     ]
-    cases += [closest_case(f"closest_{n}", kinematics, libraries[n]) for n in counts]
-    extra_cases, proposal_checks = proposal_cases(kinematics, params, libraries)
-    cases += extra_cases
+    for n in counts:
+        cases.append(closest_case(f"closest_{n}", kinematics, libraries[n]))
+        cases.append(closest_case(f"closest_linear_{n}", kinematics, linear_libraries[n]))
     pink_step = PinkStep(kinematics, params, record_q)
     cases.append(Case("pink_daqp", pink_step.reset, pink_step.step, []))
 
@@ -315,13 +289,17 @@ def main(argv: list[str] | None = None) -> int:
         str(n): {
             "learned_median_us": stats[f"learned_{n}"]["median"],
             "closest_median_us": stats[f"closest_{n}"]["median"],
+            "closest_linear_median_us": stats[f"closest_linear_{n}"]["median"],
+            "indexed": index_figures["sizes"][str(n)]["indexed"],
         }
         for n in counts
     }
     print(
         "growth with records (median µs): "
         + ", ".join(
-            f"{n}: {g['learned_median_us']:.1f} (search {g['closest_median_us']:.1f})"
+            f"{n}: {g['learned_median_us']:.1f} (search {g['closest_median_us']:.1f}"
+            + (f" tree, linear {g['closest_linear_median_us']:.1f}" if g["indexed"] else "")
+            + ")"
             for n, g in growth.items()
         )
     )
@@ -343,11 +321,7 @@ def main(argv: list[str] | None = None) -> int:
             "posture_target_record": {"library_size": reference_n, "index": reference_index},
             "median_us": pink_median,
         },
-        "proposals": {
-            "checks": proposal_checks,
-            "note": "KdTreeClosest is a proposed change to records.py (RecordLibrary."
-            "closest), measured here; the core is unchanged",
-        },
+        "index": index_figures,
         "ratio_to_pink": {
             case.name: stats[case.name]["median"] / pink_median
             for case in cases

@@ -51,6 +51,10 @@ def test_step_cost_quick(tmp_path: Path) -> None:
     for count in data["figures"]["record_counts"]:
         _finite_stats(cases[f"learned_{count}"])
         _finite_stats(cases[f"closest_{count}"])
+        _finite_stats(cases[f"closest_linear_{count}"])
+    sizes = data["figures"]["index"]["sizes"]
+    assert any(entry["indexed"] for entry in sizes.values()), "the quick run has no k-d tree"
+    assert all(entry["same_index_as_linear_50_poses"] for entry in sizes.values())
     for ratio in data["figures"]["ratio_to_pink"].values():
         assert math.isfinite(ratio) and ratio > 0.0
 
