@@ -6,7 +6,6 @@ import dataclasses
 import math
 import os
 import re
-import time
 from collections import Counter
 from pathlib import Path
 from unittest import mock
@@ -224,52 +223,28 @@ def test_closest_weighs_position_and_rotation_by_their_thresholds() -> None:
     assert RecordLibrary().closest(P0, R0) is None
 
 
-def test_closest_is_fast_enough_for_the_control_loop() -> None:
-    # 10 000 records (the brief's 100 000 is measured in bench/): well under a 1 ms cycle share.
-    rng = np.random.default_rng(1)
-    n = 10_000
-    rotations = random_rotations(rng, n)
-    lib = RecordLibrary.from_records(
-        [
-            PoseRecord(p, R, np.zeros(7))
-            for p, R in zip(rng.uniform(-1, 1, (n, 3)), rotations, strict=True)
-        ]
-    )
-    p, R = rng.uniform(-1, 1, 3), rotations[0]
-    best = math.inf
-    for _ in range(50):
-        start = time.perf_counter()
-        lib.closest(p, R)
-        best = min(best, time.perf_counter() - start)
-    assert best < 2e-3
-
-
 # ------------------------------------------------------------------ closest through the k-d tree
 
 
 def rescored_closest(lib: RecordLibrary, p: np.ndarray, R: np.ndarray) -> int:
     """What closest documents it returns, re-implemented in Python floats: the lowest index
     among the records of minimal score, the score evaluated in a fixed order with each
-    operation rounded once (bit-identical to closest's rescoring, independent of BLAS)."""
+    operation rounded once, as ``cycle_kernel._record_score`` (IEEE, no fused operations):
+    bit-identical to closest on either path."""
     t = lib.thresholds
     wp, wr = 1.0 / t.position_threshold, 1.0 / t.rotation_threshold
     pv = np.asarray(p, dtype=float).reshape(3).tolist()
     rv = np.asarray(R, dtype=float).reshape(9).tolist()
-    pp = pv[0] * pv[0] + pv[1] * pv[1] + pv[2] * pv[2]
     scores = []
     for rec in lib.records:
         a, b = rec.position.tolist(), rec.rotation.reshape(9).tolist()
-        dot = a[0] * pv[0]
-        for j in (1, 2):
-            dot += a[j] * pv[j]
-        squared_position = dot * -2.0 + float(rec.position @ rec.position) + pp
-        dot = b[0] * rv[0]
-        for j in range(1, 9):
-            dot += b[j] * rv[j]
-        squared_rotation = dot * -2.0 + 6.0
-        scores.append(
-            math.sqrt(max(squared_position, 0.0)) * wp + math.sqrt(max(squared_rotation, 0.0)) * wr
-        )
+        dx, dy, dz = a[0] - pv[0], a[1] - pv[1], a[2] - pv[2]
+        trace = 0.0
+        for j in range(9):
+            trace += b[j] * rv[j]
+        d_pos = math.sqrt(dx * dx + dy * dy + dz * dz)
+        d_rot = math.sqrt(max(6.0 - 2.0 * trace, 0.0))
+        scores.append(wp * d_pos + wr * d_rot)
     return scores.index(min(scores))
 
 

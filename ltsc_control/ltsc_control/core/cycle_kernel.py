@@ -321,6 +321,32 @@ def joint_command(
 
 
 @compiled
+def _record_score(
+    positions: FloatArray,
+    rotations: FloatArray,
+    i: int,
+    position: FloatArray,
+    rotation: FloatArray,
+    position_weight: float,
+    rotation_weight: float,
+) -> float:
+    """d_pos · position_weight + d_rot · rotation_weight of record ``i`` (Eq. 1 metrics).
+
+    The same operations in the same order for every row: identical poses score the same,
+    bit for bit, wherever they sit. d_rot = ||I − R_iᵀ R||_F = √(2 (3 − flat(R_i)·flat(R))).
+    """
+    dx = positions[i, 0] - position[0]
+    dy = positions[i, 1] - position[1]
+    dz = positions[i, 2] - position[2]
+    trace = 0.0
+    for k in range(9):
+        trace += rotations[i, k] * rotation[k]
+    d_pos = np.sqrt(dx * dx + dy * dy + dz * dz)
+    d_rot = np.sqrt(max(6.0 - 2.0 * trace, 0.0))  # rounding can make a tiny square negative
+    return position_weight * d_pos + rotation_weight * d_rot
+
+
+@compiled
 def closest_record(
     positions: FloatArray,
     rotations: FloatArray,
@@ -329,27 +355,44 @@ def closest_record(
     rotation: FloatArray,
     position_weight: float,
     rotation_weight: float,
-) -> int:
-    """Index of the smallest d_pos · position_weight + d_rot · rotation_weight over the
-    first ``count`` rows (linear scan; ties go to the lowest index; -1 if count is 0).
+) -> tuple[int, float]:
+    """(index, score) of the smallest score (see ``_record_score``) over the first ``count``
+    rows: a linear scan, ties to the lowest index; (-1, inf) if count is 0.
 
-    positions (n, 3) m; rotations (n, 9) row-major flattened; d_rot = ||I − R_iᵀ R||_F
-    = √(2 (3 − flat(R_i) · flat(R))).
+    positions (n, 3) m; rotations (n, 9) row-major flattened rotation matrices.
     """
     best = -1
     best_score = np.inf
-    px, py, pz = position[0], position[1], position[2]
     for i in range(count):
-        dx = positions[i, 0] - px
-        dy = positions[i, 1] - py
-        dz = positions[i, 2] - pz
-        trace = 0.0
-        for k in range(9):
-            trace += rotations[i, k] * rotation[k]
-        score = position_weight * np.sqrt(dx * dx + dy * dy + dz * dz) + rotation_weight * np.sqrt(
-            max(6.0 - 2.0 * trace, 0.0)
+        score = _record_score(
+            positions, rotations, i, position, rotation, position_weight, rotation_weight
         )
         if score < best_score:
             best_score = score
             best = i
-    return best
+    return best, best_score
+
+
+@compiled
+def closest_among(
+    positions: FloatArray,
+    rotations: FloatArray,
+    rows: npt.NDArray[np.int64],
+    position: FloatArray,
+    rotation: FloatArray,
+    position_weight: float,
+    rotation_weight: float,
+) -> tuple[int, float]:
+    """:func:`closest_record` over the given ``rows`` only (any order): the lowest row
+    index among the smallest scores, and that score; (-1, inf) if rows is empty."""
+    best = -1
+    best_score = np.inf
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        score = _record_score(
+            positions, rotations, i, position, rotation, position_weight, rotation_weight
+        )
+        if score < best_score or (score == best_score and i < best):
+            best_score = score
+            best = i
+    return best, best_score
