@@ -16,6 +16,7 @@ Arrays are float64; the functions never allocate Python objects in the loop.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
@@ -341,8 +342,8 @@ def _record_score(
     trace = 0.0
     for k in range(9):
         trace += rotations[i, k] * rotation[k]
-    d_pos = np.sqrt(dx * dx + dy * dy + dz * dz)
-    d_rot = np.sqrt(max(6.0 - 2.0 * trace, 0.0))  # rounding can make a tiny square negative
+    d_pos = math.sqrt(dx * dx + dy * dy + dz * dz)
+    d_rot = math.sqrt(max(6.0 - 2.0 * trace, 0.0))  # rounding can make a tiny square negative
     return position_weight * d_pos + rotation_weight * d_rot
 
 

@@ -40,6 +40,7 @@ import numpy.typing as npt
 import yaml
 from scipy.spatial import cKDTree
 
+from ltsc_control.core import cycle_kernel as _kernel
 from ltsc_control.core.errors import LibraryFileError, NonFiniteInputError, ParameterError
 from ltsc_control.core.params import from_mapping, param, validate_fields
 from ltsc_control.core.robot_model import JOINT_NAMES
@@ -481,35 +482,31 @@ class RecordLibrary:
         NaN/inf pose. Never builds anything (safe on the control thread): with an index
         (:meth:`build_index`) it queries the k-d tree, else it scans every record.
 
-        **What is returned, exactly.** The scores are first computed fast (BLAS
-        matrix-vector products, whose rounding depends on where a row sits in the array)
-        and every record whose fast score is within ``tol`` of the smallest is kept (see
-        :meth:`_tolerance`: ``tol`` exceeds, with room, the rounding errors of the scores,
-        e.g. 2e-5 with poses ~1 m from the base: 3 um of position). One kept record is the
-        answer. Several (identical or nearly
-        tied poses) are rescored with element-wise operations in a fixed order, which give
-        bit-identical scores for identical poses wherever they sit; the lowest index among
-        the smallest of those scores wins. So the answer is always *the lowest index among
-        the records of minimal rescored score*: identical poses go to the lowest index, and
-        the linear scan and the tree return the same index, bit for bit. It is the
-        real-valued score's minimiser unless two scores differ by less than rounding.
+        **What is returned, exactly.** Every score is computed by the same compiled
+        operations in the same order (``cycle_kernel._record_score``: differences, not the
+        |p_i|² − 2 p_i·p + |p|² expansion), so identical poses score the same bit for bit
+        wherever they sit, and the answer is *the lowest index among the records of minimal
+        computed score*, on either path (linear scan or tree). It is the real-valued
+        score's minimiser unless two scores differ by less than rounding (~1e-15 of the
+        terms' size).
 
         **Why the tree is exact.** With z_i = [p_i / position_threshold, flat(R_i) /
         rotation_threshold] and ``||R_i - R||_F = ||I - R_i^T R||_F`` (R_i orthogonal),
         ``||z_i - z|| = sqrt(a^2 + b^2) <= a + b = score_i`` (a, b: the two scaled
         metrics). The ``_INDEX_NEIGHBOURS`` nearest records in z are scored; with the
-        smallest score s, any record that could win has ``||z_i - z|| <= s + tol`` (``tol``
-        also covers the tree's rounding and rotations orthogonal only to 1e-6). If the
-        farthest of those neighbours is beyond s + tol, every possible winner is among them;
-        otherwise one ball query of radius s + tol collects them all (or, when that ball
-        holds more than ``_INDEX_BALL_LIMIT`` of the library, the linear scan is cheaper and
-        is used).
+        smallest score s, any record that could win has ``||z_i - z|| <= s + tol`` (``tol``,
+        :meth:`_tolerance`, covers the rounding of the scores and of the tree's distances
+        and rotations orthogonal only to 1e-6). If the farthest of those neighbours is beyond
+        s + tol, every possible winner is among them; otherwise one ball query of radius
+        s + tol collects them all (or, when that ball holds more than ``_INDEX_BALL_LIMIT``
+        of the library, the linear scan is cheaper and is used). The candidates are then
+        scored by the same compiled operations as the scan: the same index, bit for bit.
         """
         n = len(self._records)
         if not n:
             return None
-        p = np.asarray(position, dtype=np.float64).reshape(3)
-        r = np.asarray(rotation, dtype=np.float64).reshape(9)
+        p = np.ascontiguousarray(position, dtype=np.float64).reshape(3)
+        r = np.ascontiguousarray(rotation, dtype=np.float64).reshape(9)
         x, y, z = p.tolist()
         pp = x * x + y * y + z * z  # Python floats: cheaper than numpy for 3 and 9 values
         values = r.tolist()
@@ -518,29 +515,28 @@ class RecordLibrary:
             raise NonFiniteInputError(
                 f"closest: the pose must be finite, got p = {p.tolist()}, R = {r.tolist()}"
             )
-        if n == 1:
-            return 0
-        tol = self._tolerance(pp, rr)
         index = self._index
         if index is not None:
-            return self._closest_indexed(index, p, r, pp, tol)
-        return self._closest_linear(p, r, pp, tol)
+            return self._closest_indexed(index, p, r, pp, rr)
+        return self._closest_linear(p, r)
 
     def _tolerance(self, pp: float, rr: float) -> float:
         """Score margin of :meth:`closest` for a query with |p|^2 = pp and |flat(R)|^2 = rr.
 
-        closest needs it to exceed the difference between two computations of a score (the
-        fast one and the rescoring: 2 errors), each against the real value (2 more), plus
-        the tree's rounding. A computed d_pos^2 = |p_i|^2 - 2 p_i.p + |p|^2 (a 3-term dot
-        product and two additions) is off by < 4e-16 (|p_i| + |p|)^2, d_rot^2 = 6 - 2
-        flat(R_i).flat(R) (9 terms) by < 7.5e-15 ~ 6e-16 (|R_i| + |R|)^2; after the square
-        root (1/2-Holder: an error e of the square moves the root by <= sqrt(e), also near
-        zero) < 2.5e-8 (|p_i| + |p|) and 2.5e-8 (|R_i| + |R|). So four errors stay below
-        1e-7 M, M = (|p_i| + |p|) / position_threshold + (|R_i| + |R|) / rotation_threshold,
-        and the tree's (~1e-15 M) too: _ROUNDING_BOUND M, with the library's largest |p_i|
-        and |R_i|, leaves a factor 10. The last term bounds the gap between
-        6 - 2 flat(R_i).flat(R) and ||R_i - R||_F^2 = |R_i|^2 + |R|^2 - 2 flat(R_i).flat(R)
-        (the tree's metric), nonzero for matrices orthogonal only to the accepted 1e-6.
+        closest needs it to exceed the error of a computed score against the real value (for
+        the best candidate and for any possible winner: 2 errors, bounded below with room
+        for 4, as for the expanded form, which rounds worse than the differences the scorer
+        uses), plus the tree's rounding. A computed d_pos^2 = |p_i|^2 - 2 p_i.p + |p|^2 (a
+        3-term dot product and two additions) is off by < 4e-16 (|p_i| + |p|)^2, d_rot^2 = 6
+        - 2 flat(R_i).flat(R) (9 terms) by < 7.5e-15 ~ 6e-16 (|R_i| + |R|)^2; after the
+        square root (1/2-Holder: an error e of the square moves the root by <= sqrt(e), also
+        near zero) < 2.5e-8 (|p_i| + |p|) and 2.5e-8 (|R_i| + |R|). So four errors stay
+        below 1e-7 M, M = (|p_i| + |p|) / position_threshold + (|R_i| + |R|) /
+        rotation_threshold, and the tree's (~1e-15 M) too: _ROUNDING_BOUND M, with the
+        library's largest |p_i| and |R_i|, leaves a factor 10. The last term bounds the gap
+        between 6 - 2 flat(R_i).flat(R) and ||R_i - R||_F^2 = |R_i|^2 + |R|^2 - 2
+        flat(R_i).flat(R) (the tree's metric), nonzero for matrices orthogonal only to the
+        accepted 1e-6.
         """
         wp, wr = self._position_weight, self._rotation_weight
         defect = self._max_rotation_defect
@@ -549,72 +545,36 @@ class RecordLibrary:
         ) * wr
         return _ROUNDING_BOUND * magnitudes + 2.0 * math.sqrt(defect + abs(rr - 3.0)) * wr
 
-    def _closest_linear(self, p: FloatArray, r: FloatArray, pp: float, tol: float) -> int:
-        """closest() by scoring every record (no index)."""
-        scores = self._weights @ self._metrics_of(p, r, pp, None)
-        return self._pick(scores, None, p, r, pp, tol)
+    def _closest_linear(self, p: FloatArray, r: FloatArray) -> int:
+        """closest() by scoring every record (compiled scan, ``cycle_kernel.closest_record``)."""
+        best, _ = _kernel.closest_record(
+            self._positions,
+            self._rotations,
+            len(self._records),
+            p,
+            r,
+            self._position_weight,
+            self._rotation_weight,
+        )
+        return int(best)
 
     def _closest_indexed(
-        self, index: _KdTreeIndex, p: FloatArray, r: FloatArray, pp: float, tol: float
+        self, index: _KdTreeIndex, p: FloatArray, r: FloatArray, pp: float, rr: float
     ) -> int:
         """closest() through the k-d tree; the same index as _closest_linear (see closest)."""
         tree = index.tree
-        z = np.concatenate((p * self._position_weight, r * self._rotation_weight))
+        wp, wr = self._position_weight, self._rotation_weight
+        z = np.concatenate((p * wp, r * wr))
         distances, rows = tree.query(z, k=index.neighbours)
-        rows = np.atleast_1d(rows)
-        scores = self._weights @ self._metrics_of(p, r, pp, rows)
-        radius = float(scores.min()) + tol
+        rows = np.atleast_1d(rows).astype(np.int64, copy=False)
+        best, score = _kernel.closest_among(self._positions, self._rotations, rows, p, r, wp, wr)
+        radius = float(score) + self._tolerance(pp, rr)
         if float(np.atleast_1d(distances)[-1]) <= radius:  # a winner may lie farther out
             if tree.query_ball_point(z, radius, return_length=True) > index.max_ball:
-                return self._closest_linear(p, r, pp, tol)
-            rows = np.asarray(tree.query_ball_point(z, radius), dtype=np.intp)
-            scores = self._weights @ self._metrics_of(p, r, pp, rows)
-        return self._pick(scores, rows, p, r, pp, tol)
-
-    def _pick(
-        self,
-        scores: FloatArray,
-        rows: npt.NDArray[np.intp] | None,
-        p: FloatArray,
-        r: FloatArray,
-        pp: float,
-        tol: float,
-    ) -> int:
-        """The answer among candidates (``rows``, or all records if None) holding every winner.
-
-        scores: the fast scores of the candidates. Keeps those within ``tol`` of the
-        smallest; one is the answer, several go to :meth:`_lowest_of_minimal`.
-        """
-        best = int(scores.argmin())
-        within = scores <= float(scores[best]) + tol
-        if np.count_nonzero(within) == 1:
-            return best if rows is None else int(rows[best])
-        near = np.flatnonzero(within)
-        candidates = near if rows is None else np.sort(rows[near])
-        return self._lowest_of_minimal(candidates, p, r, pp)
-
-    def _lowest_of_minimal(
-        self, candidates: npt.NDArray[np.intp], p: FloatArray, r: FloatArray, pp: float
-    ) -> int:
-        """Lowest index among ``candidates`` (ascending) of minimal score, rescored so that a
-        record's score depends only on its pose: element-wise operations (each rounded once,
-        in a fixed order), no BLAS."""
-        positions, rotations = self._positions[candidates], self._rotations[candidates]
-        p_values, r_values = p.tolist(), r.tolist()
-        dot = positions[:, 0] * p_values[0]
-        for j in (1, 2):
-            dot += positions[:, j] * p_values[j]
-        squared_position = dot * -2.0
-        squared_position += self._squared_norms[candidates]
-        squared_position += pp
-        dot = rotations[:, 0] * r_values[0]
-        for j in range(1, 9):
-            dot += rotations[:, j] * r_values[j]
-        squared_rotation = dot * -2.0
-        squared_rotation += 6.0
-        scores = np.sqrt(np.maximum(squared_position, 0.0)) * self._position_weight
-        scores += np.sqrt(np.maximum(squared_rotation, 0.0)) * self._rotation_weight
-        return int(candidates[int(scores.argmin())])  # argmin: the first of equal minima
+                return self._closest_linear(p, r)
+            rows = np.asarray(tree.query_ball_point(z, radius), dtype=np.int64)
+            best, _ = _kernel.closest_among(self._positions, self._rotations, rows, p, r, wp, wr)
+        return int(best)
 
     # -- index ---------------------------------------------------------------------------
 
