@@ -51,7 +51,7 @@ Q_START = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
 #: Handle wrench of every step [f (N); τ (N·m)]: a moderate push, below the speed saturation.
 WRENCH = np.array([4.0, -3.0, 2.0, 0.10, -0.05, 0.08])
 RECORD_COUNTS_FULL = (1, 10, 100, 1_000, 10_000, 100_000)
-RECORD_COUNTS_QUICK = (1, 100, 5_000)  # 5 000: above the crossover, so the tree runs too
+RECORD_COUNTS_QUICK = (1, 100, 10_000)  # 10 000: above the crossover, so the tree runs too
 
 
 def random_records(kinematics: RobotKinematics, count: int, seed: int) -> list[PoseRecord]:

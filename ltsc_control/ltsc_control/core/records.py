@@ -55,9 +55,10 @@ _IDENTITY = np.eye(3)
 _BLOCK_ROWS = 4096  # rows per matrix-vector product in RecordLibrary.dissimilarities
 # RecordLibrary.closest through the k-d tree (see _KdTreeIndex). Neither number changes a
 # result, only the time: the tree answers exactly what the linear scan answers.
-_INDEX_MIN_RECORDS = 4000  # build_index builds a tree from this many records on: the
-#   crossover measured side by side (FK poses): linear 32 / 39 / 50 us at 3000 / 4000 / 5000
-#   records against the tree's 40 / 37 / 49 us (its fixed cost: scipy's query overhead)
+_INDEX_MIN_RECORDS = 8000  # build_index builds a tree from this many records on: the
+#   crossover measured side by side (FK poses, 20 queries near the start pose): compiled
+#   linear scan 22 / 43 / 101 us at 5000 / 10 000 / 20 000 records against the tree's
+#   36 / 33 / 50 us (its fixed cost: scipy's query overhead, ~20 us)
 _INDEX_NEIGHBOURS = 8  # nearest tree neighbours scored before deciding whether a ball query
 #   is needed (16 needs it less often but costs more per query than it saves)
 _INDEX_BALL_LIMIT = 0.25  # a ball query holding more than this fraction of the records (a pose
