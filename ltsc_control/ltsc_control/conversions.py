@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import array
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +24,7 @@ from geometry_msgs.msg import Pose, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from sensor_msgs.msg import JointState
 
-from ltsc_control.core.errors import NonFiniteInputError, ParameterError
+from ltsc_control.core.errors import LtscError, NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import KinematicState
 from ltsc_control.core.params import ParamInfo
 from ltsc_control.core.records import (
@@ -152,6 +153,58 @@ def wrench_to_msg(wrench: npt.ArrayLike, stamp_ns: int, frame_id: str = "") -> W
     f, t = msg.wrench.force, msg.wrench.torque
     f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
     return msg
+
+
+class MalformedMessageError(LtscError, ValueError):
+    """A serialised message cannot be decoded (unknown encapsulation, truncated, bad string)."""
+
+
+# A serialised message (rmw's CDR, as a raw subscription takes it) starts with the 4-byte
+# encapsulation header: representation id (2 bytes, big-endian) and options (2 bytes).
+# Classic CDR (XCDR1): 0x0000 big-endian, 0x0001 little-endian; alignment counts from the end
+# of the header, each primitive aligned to its own size.
+_CDR_BIG_ENDIAN = b"\x00\x00"
+_CDR_LITTLE_ENDIAN = b"\x00\x01"
+_ENCAPSULATION = 4
+_UINT32 = {_CDR_LITTLE_ENDIAN: struct.Struct("<I"), _CDR_BIG_ENDIAN: struct.Struct(">I")}
+_SIX_DOUBLES = {_CDR_LITTLE_ENDIAN: struct.Struct("<6d"), _CDR_BIG_ENDIAN: struct.Struct(">6d")}
+_STAMP_SIZE = 8  # header.stamp: int32 sec, uint32 nanosec
+_WRENCH_SIZE = 48  # force xyz, torque xyz: float64
+
+
+def wrench_from_cdr(data: bytes) -> FloatArray:
+    """[fx, fy, fz, τx, τy, τz] (N, N·m) of a serialised geometry_msgs/WrenchStamped.
+
+    ``data`` is the message as rmw serialises it (``rclpy.serialization.serialize_message``,
+    a ``raw=True`` subscription): encapsulation header, then std_msgs/Header (stamp: int32
+    sec, uint32 nanosec; frame_id: uint32 length incl. the terminating NUL, the characters,
+    the NUL) and geometry_msgs/Wrench (six float64, aligned to 8 bytes after the string).
+    Little- and big-endian classic CDR are read; the values may be non-finite (the caller
+    checks). Trailing bytes (padding) are ignored. Raises :class:`MalformedMessageError`
+    for another encapsulation (e.g. XCDR2), a buffer too short for what it announces or a
+    frame_id without its NUL.
+    """
+    size = len(data)
+    if size < _ENCAPSULATION + _STAMP_SIZE + 4:
+        raise MalformedMessageError(f"WrenchStamped: {size} bytes, too short for a header")
+    kind = bytes(data[:2])
+    uint32 = _UINT32.get(kind)
+    if uint32 is None:
+        raise MalformedMessageError(
+            f"WrenchStamped: encapsulation 0x{kind.hex()} is not classic CDR (0x0000 / 0x0001)"
+        )
+    (length,) = uint32.unpack_from(data, _ENCAPSULATION + _STAMP_SIZE)
+    string_end = _STAMP_SIZE + 4 + length  # relative to the end of the encapsulation
+    offset = (string_end + 7) & ~7
+    needed = _ENCAPSULATION + offset + _WRENCH_SIZE
+    if size < needed:
+        raise MalformedMessageError(
+            f"WrenchStamped: {size} bytes, need {needed} (frame_id of {length} bytes)"
+        )
+    if length and data[_ENCAPSULATION + string_end - 1] != 0:
+        raise MalformedMessageError("WrenchStamped: header.frame_id is not NUL-terminated")
+    values = _SIX_DOUBLES[kind].unpack_from(data, _ENCAPSULATION + offset)
+    return np.array(values, dtype=np.float64)
 
 
 # ----------------------------------------------------------------------------- poses

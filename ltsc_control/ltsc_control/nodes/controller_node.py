@@ -3,12 +3,16 @@
 Threads (see docs/nodes.md):
 
 - **control loop** (own thread, optionally SCHED_FIFO): sleeps to absolute deadlines on the
-  monotonic clock, applies queued requests between steps, reads the latest handle wrench
-  (watchdog), calls ``LearnedTaskSpaceController.step`` and publishes ``joint_states``,
-  ``joint_command`` (every cycle), ``ee_pose`` and ``status`` (at their rates). It never
-  waits on the executor.
-- **executor** (main thread): subscriptions and services. Callbacks only convert messages
-  and enqueue requests for the loop; a service waits (bounded) for the loop's reply.
+  monotonic clock, applies queued requests between steps, takes the pending
+  ``handle/wrench`` samples itself (at most ``MAX_TAKES_PER_CYCLE`` = 10 a cycle, from a
+  raw subscription on a hidden helper node that no executor spins: see
+  ``nodes/wrench_input.py``; the newest finite one is used, the watchdog counts from the
+  cycle that took it), calls ``LearnedTaskSpaceController.step`` and publishes
+  ``joint_states``, ``joint_command`` (every cycle), ``ee_pose`` and ``status`` (at their
+  rates). It never waits on the executor.
+- **executor** (main thread): ``recorded_poses``, services, parameters (and ``/clock`` with
+  ``use_sim_time``). Callbacks only convert messages and enqueue requests for the loop; a
+  service waits (bounded) for the loop's reply. The 1 kHz wrench stream never wakes it.
 - **state client** (own thread): a hidden helper node whose executor handles the replies of
   ``state/add_record``, so the record service can wait for the state node without blocking
   its own executor on itself.
@@ -27,10 +31,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped
+from rclpy.clock import ROSClock
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
@@ -52,7 +57,7 @@ from ltsc_control.conversions import (
     fill_status,
     library_from_msg,
     record_to_msg,
-    wrench_from_msg,
+    time_from_ns,
 )
 from ltsc_control.core.collision import ArmCollisionModel
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
@@ -65,6 +70,7 @@ from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from ltsc_control.nodes.state_node import LIBRARY_QOS
+from ltsc_control.nodes.wrench_input import WrenchInput, WrenchSubscription
 from ltsc_control.resources import ResourceNotFoundError, resource_path
 from ltsc_msgs.msg import ControllerStatus, RecordedPoseArray
 from ltsc_msgs.srv import AddRecord, LoadScenario, RecordPose, SetConfiguration, SetMode
@@ -80,6 +86,7 @@ STREAM_QOS = QoSProfile(
 )
 # The handle stream in: best effort, keep last 5 (qos_profile_sensor_data). It matches the
 # handle simulator's best-effort publisher and any reliable one; a stale sample is useless.
+# Taken by the control loop itself (nodes/wrench_input.py), not by the executor.
 WRENCH_QOS = qos_profile_sensor_data
 # robot_description: latched for late subscribers (as robot_state_publisher does).
 LATCHED_QOS = QoSProfile(
@@ -270,8 +277,7 @@ class ControllerNode(LtscNode):
 
         # Loop <-> executor hand-over (the loop owns the controller and the scenario).
         self._requests: queue.SimpleQueue[_LoopRequest] = queue.SimpleQueue()
-        self._latest_wrench: tuple[np.ndarray, int] | None = None  # (wrench, receive ns)
-        self._rejected_wrenches = 0
+        self._latest_wrench: tuple[np.ndarray, int] | None = None  # (wrench, cycle ns taken)
         self._stop = threading.Event()
         self._loop_alive = False
         self._library: RecordLibrary | None = None
@@ -285,7 +291,9 @@ class ControllerNode(LtscNode):
             self._description_pub = self.create_publisher(String, "robot_description", LATCHED_QOS)
             self._description_pub.publish(String(data=self._kinematics.urdf))
 
-        self.create_subscription(WrenchStamped, "handle/wrench", self._on_wrench, WRENCH_QOS)
+        # handle/wrench: taken by the loop (see module docstring), on a node of its own.
+        self._wrench_subscription = WrenchSubscription(self, "handle/wrench", WRENCH_QOS)
+        self._wrench_input = WrenchInput(self._wrench_subscription.take, self.get_logger().warning)
         self.create_subscription(
             RecordedPoseArray, "recorded_poses", self._on_recorded_poses, LIBRARY_QOS
         )
@@ -348,13 +356,6 @@ class ControllerNode(LtscNode):
         return scenario
 
     # -- executor side: subscriptions ----------------------------------------------------
-
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        wrench = wrench_from_msg(msg)
-        if not np.isfinite(wrench).all():  # dropped: the watchdog sees no fresh sample
-            self._rejected_wrenches += 1
-            return
-        self._latest_wrench = (wrench, time.perf_counter_ns())
 
     def _on_recorded_poses(self, msg: RecordedPoseArray) -> None:
         try:
@@ -523,7 +524,8 @@ class ControllerNode(LtscNode):
         window = max(2, round(node_params.stats_window * 1e9 / period_ns))
         stats = LoopStatistics(window, round(node_params.overrun_threshold * 1e9))
         clock = DeadlineClock(period_ns)
-        ros_clock = self.get_clock()
+        ros_clock = cast(ROSClock, self.get_clock())  # a Node's clock is a ROSClock
+        wrench_input = self._wrench_input
         zero = np.zeros(6)
         joint_state = JointState()
         joint_command = JointState()
@@ -541,6 +543,9 @@ class ControllerNode(LtscNode):
                 if not self._requests.empty():
                     self._drain_requests()
                 node_params = self._settings.get(ControllerNodeParams)
+                taken = wrench_input.take_latest(now)
+                if taken is not None:
+                    self._latest_wrench = (taken, now)
                 latest = self._latest_wrench
                 timeout_ns = node_params.wrench_timeout * 1e9
                 if latest is None or now - latest[1] > timeout_ns:
@@ -551,7 +556,12 @@ class ControllerNode(LtscNode):
                 limits[0] |= result.joint_limit
                 limits[1] |= result.workspace_limit
                 limits[2] |= result.null_space_limit
-                stamp = ros_clock.now().to_msg()
+                # The ROS clock is the system clock unless use_sim_time is on; Time from
+                # time_ns() costs 0.7 µs against 3 µs for Clock.now().to_msg().
+                if ros_clock.ros_time_is_active:
+                    stamp = ros_clock.now().to_msg()
+                else:
+                    stamp = time_from_ns(time.time_ns())
                 fill_joint_state(joint_state, stamp, names, result.q_cmd, result.qdot)
                 self._joint_state_pub.publish(joint_state)
                 fill_joint_state(joint_command, stamp, names, result.q_cmd, result.qdot)
@@ -595,6 +605,12 @@ class ControllerNode(LtscNode):
             message = f"input stale: no fresh handle/wrench for {(now - latest[1]) * 1e-9:.3f} s"
         else:
             message = ""
+        wrench_input = self._wrench_input
+        if stale and wrench_input.malformed:
+            message += (
+                f"; {wrench_input.malformed} malformed handle/wrench messages rejected "
+                f"(last: {wrench_input.last_error})"
+            )
         return StatusFlags(
             mode=int(controller.mode),
             joint_limit=limits[0],
@@ -604,7 +620,7 @@ class ControllerNode(LtscNode):
             target_reached=reached,
             in_collision=collision,
             input_stale=stale,
-            rejected_wrenches=self._rejected_wrenches,
+            rejected_wrenches=wrench_input.rejected,
             scenario=scenario.name if scenario else "",
             message=message,
         )
@@ -651,13 +667,15 @@ class ControllerNode(LtscNode):
             raise LtscError("the control loop stopped; see the log above")
 
     def close(self) -> None:
-        """Stop the loop and the helper thread."""
+        """Stop the loop and the helper thread; destroy the helper nodes."""
         self._stop.set()
         if self._loop_thread.is_alive():
             self._loop_thread.join(timeout=2.0)
         with contextlib.suppress(Exception):  # the context may be gone already (Ctrl-C)
             self._client_executor.shutdown(timeout_sec=1.0)
         self._client_node.destroy_node()
+        # After the loop stopped (a loop still stuck in a take would stop on the error).
+        self._wrench_subscription.destroy()
 
 
 def main(args: list[str] | None = None) -> int:
