@@ -9,11 +9,12 @@ Two ways, as the controller could do it:
 - ``--mode timer``: an rclpy timer at 1 ms on a SingleThreadedExecutor (for reference).
 - ``--mode echo``: the latency baseline: the thread loop publishes ``joint_command`` with
   velocity = 1e-3 · the latest ``handle/wrench`` force x, received by an EventsExecutor
-  in the main thread (as the controller node does), so it has the controller's plumbing
-  without its control work.
+  in the main thread (as the controller node did until it took its input itself), so it
+  has that plumbing without the control work.
 - ``--mode echo_poll``: the same, but the loop thread takes the latest ``handle/wrench``
   itself each cycle (a raw subscription on a node no executor spins), so no executor
-  thread wakes for the 1 kHz input: the change proposed to the controller node.
+  thread wakes for the 1 kHz input: the controller node's plumbing now
+  (``ltsc_control/nodes/wrench_input.py``) without its control work.
 
 Each cycle stamps ``header.stamp`` with the node clock and publishes a 7-joint JointState
 on ``joint_states`` (relative name: namespace with ``--ros-args -r __ns:=/x``). The loop's
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     scheduling = "SCHED_OTHER"
 
     latest_force = [0.0]
-    if args.mode == "echo":  # the latency baseline: the controller's plumbing, no control
+    if args.mode == "echo":  # the controller's former plumbing (an executor), no control
         from geometry_msgs.msg import WrenchStamped
         from rclpy.qos import qos_profile_sensor_data
 

@@ -14,9 +14,11 @@ Split, from the joint_command header stamp (the controller's clock at its cycle)
 input = push published → controller cycle stamp (DDS in + waiting for the next cycle),
 output = stamp → reception here (publish, DDS out).
 
-Side by side in the same run: ``baseline_publisher.py --mode echo``, the controller node's
-plumbing (EventsExecutor for handle/wrench in the main thread, a SCHED_FIFO 1 kHz thread
-publishing joint_command) without its control work.
+Side by side in the same run, without control work (a SCHED_FIFO 1 kHz thread publishing
+joint_command with velocity = 1e-3 · force x): ``baseline_publisher.py --mode echo_poll``,
+the controller node's plumbing (the loop takes handle/wrench itself from a raw
+subscription no executor spins), and ``--mode echo``, the former one (an EventsExecutor
+for handle/wrench in the main thread).
 
 Target (issue 6): p99 ≤ 2 ms on one machine.
 
@@ -309,9 +311,10 @@ def main(argv: list[str] | None = None) -> int:
         "unit": "ms",
         "measured_to": "DDS reception of the joint_command in the bench process (rmw "
         "received_timestamp), from the time just before the push was published",
-        "baseline": "baseline_publisher.py --mode echo: the controller's threads and QoS, "
-        "velocity = 1e-3 · force x, no control work; --mode echo_poll: the loop takes the "
-        "wrench itself (no executor for the input)",
+        "baseline": "baseline_publisher.py, velocity = 1e-3 · force x, no control work: "
+        "--mode echo_poll, the controller's threads and QoS (the loop takes the wrench itself, "
+        "no executor for the input); --mode echo, the former plumbing (an EventsExecutor "
+        "callback for the input)",
         **results,
     }
     report.targets = [
@@ -320,9 +323,9 @@ def main(argv: list[str] | None = None) -> int:
             controller["p99"],
             2.0,
             "ms",
-            note=f"p50 {controller['median']:.3f} ms; echo baseline p50 "
-            f"{echo['median']:.3f} / p99 {echo['p99']:.3f} ms; polling echo "
-            f"{poll['median']:.3f} / {poll['p99']:.3f} ms",
+            note=f"p50 {controller['median']:.3f} ms; echo_poll baseline (the same plumbing) "
+            f"p50 {poll['median']:.3f} / p99 {poll['p99']:.3f} ms; echo (executor input) "
+            f"{echo['median']:.3f} / {echo['p99']:.3f} ms",
         )
     ]
     print_targets(report.targets)

@@ -12,9 +12,9 @@ Phases, one after the other in the same run (fresh ROS domain, discovery on this
 3. baseline, second half (so the baseline brackets the graph run in time);
 4. decomposition: the same loop as ``--mode echo`` with the handle simulator streaming
    handle/wrench into it at 1 kHz (received by an EventsExecutor in the main thread, as
-   the controller does): the controller's plumbing without its control work; and
-   ``--mode echo_poll``, where the loop takes the wrench itself (no executor wakes up
-   for it): the change proposed to the controller node;
+   the controller did before it took its input itself); and ``--mode echo_poll``, where
+   the loop takes the wrench itself (no executor wakes up for it), as the controller node
+   does now: its plumbing without its control work;
 5. reference: the same publisher with an rclpy timer at 1 ms (SingleThreadedExecutor).
 
 Measured in this process for every phase, from ``joint_states`` (a reliable raw

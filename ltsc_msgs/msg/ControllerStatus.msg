@@ -12,7 +12,7 @@ uint32 recorded_count        # records the controller's learned law uses
 bool target_reached          # tip within tolerance of the scenario target
 bool in_collision            # arm or endoscope intersects an obstacle sphere
 bool input_stale             # no fresh handle/wrench within the watchdog time
-uint64 rejected_wrenches     # non-finite wrench messages dropped since start
+uint64 rejected_wrenches     # non-finite or malformed wrench messages dropped since start
 uint64 cycles                # control cycles since start
 float64 loop_rate_hz         # achieved rate over the last statistics window
 float64 period_p50_ms
