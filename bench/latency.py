@@ -80,11 +80,14 @@ class HandlePublisher:
         deadline = time.perf_counter_ns()
         msg = self.message
         while not self._stop.is_set():
-            if self._pending:
+            # _pending read once: set_push() between two reads used to record a flip while
+            # publishing the old value (a lost trial, or a too-short latency on the next).
+            pending = self._pending
+            if pending:
+                self._pending = False
                 msg.wrench.force.x = PUSH_N if self._push else 0.0
             msg.header.stamp = self._clock.now().to_msg()
-            if self._pending:
-                self._pending = False
+            if pending:
                 self.flip_ns = time.time_ns()
                 self.publisher.publish(msg)
                 self.flipped.set()
