@@ -4,6 +4,7 @@
 - A corrupt library file is kept aside and the state node starts empty; a failed load
   leaves the library untouched; save/load round trip.
 - record_pose without a state node answers at once with success = false.
+- The controller stamps with the system clock, or with /clock once use_sim_time is set.
 """
 
 from __future__ import annotations
@@ -148,3 +149,49 @@ def test_record_pose_without_a_state_node_fails_at_once(ros_graph: RosGraph) -> 
     reply = ros_graph.client.call(RecordPose, "controller/record_pose")
     assert time.monotonic() - started < 1.0
     assert not reply.success and "state node is not running" in reply.message, reply.message
+
+
+def test_controller_stamps_are_system_time_or_the_clock_topic_under_use_sim_time(
+    ros_graph: RosGraph,
+) -> None:
+    from builtin_interfaces.msg import Time
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    ros_graph.add(
+        "sim_controller", "controller_node", params={"scenario_file": ""}, sub_namespace="sim"
+    ).start()
+    client = ros_graph.client
+    states = client.subscribe(JointState, "sim/joint_states")
+    wait_until(lambda: states.latest is not None, 30.0, "the controller's joint_states")
+
+    def stamp_ns() -> int:
+        stamp = states.latest.header.stamp
+        return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+    def use_sim_time(on: bool) -> None:
+        value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=on)
+        request = SetParameters.Request(parameters=[Parameter(name="use_sim_time", value=value)])
+        result = client.call(SetParameters, "sim/controller/set_parameters", request).results[0]
+        assert result.successful, result.reason
+
+    def near_system_time() -> bool:  # the same clock: a stamp of the last ms, not of 1970
+        return abs(stamp_ns() - time.time_ns()) < 1_000_000_000
+
+    wait_until(near_system_time, 5.0, "joint_states stamped with the system clock")
+    use_sim_time(True)
+    clock = client.node.create_publisher(Clock, "/clock", 10)
+    for sec, nanosec in ((1000, 0), (2000, 500_000_000)):
+        expected = sec * 1_000_000_000 + nanosec
+
+        def on_clock(sec: int = sec, nanosec: int = nanosec, expected: int = expected) -> bool:
+            clock.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
+            return stamp_ns() == expected
+
+        wait_until(on_clock, 10.0, f"joint_states stamped {sec}.{nanosec:09d} s from /clock")
+    use_sim_time(False)
+    wait_until(near_system_time, 5.0, "joint_states back on the system clock")
+    client.node.destroy_publisher(clock)
+    ros_graph.nodes["sim_controller"].stop()
