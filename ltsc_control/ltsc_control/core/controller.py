@@ -395,6 +395,9 @@ class LearnedTaskSpaceController:
     def set_records(self, library: RecordLibrary | None) -> None:
         """Use a snapshot (copy) of ``library`` in the learned law; None forgets the records.
 
+        For a large library call ``library.build_index()`` first, off the control thread:
+        the snapshot shares that index, else it builds its own here (ms at 10 000 records).
+
         Raises ParameterError if the library's joint names are not the robot's.
         """
         if library is None or len(library) == 0:
@@ -405,7 +408,8 @@ class LearnedTaskSpaceController:
                 f"records: library joints {list(library.joint_names)} differ from the "
                 f"robot's {list(self._kinematics.joint_names)}"
             )
-        snapshot = library.copy()
+        snapshot = library.copy()  # shares library's k-d tree index if it has a current one
+        snapshot.build_index()  # no-op then, and below the size where a tree pays off
         self._library, self._records = snapshot, snapshot.records
 
     def make_record(self, stamp_ns: int) -> PoseRecord:

@@ -365,6 +365,7 @@ class ControllerNode(LtscNode):
         except LtscError as exc:
             self.get_logger().error(f"recorded_poses ignored: {exc}")
             return
+        library.build_index()  # here, in the executor: the loop's snapshot shares it
         self._submit(lambda _: self._apply_records(library))
 
     # -- executor side: services ---------------------------------------------------------
