@@ -635,3 +635,39 @@ def test_commands_stay_in_limits_and_finite_for_any_wrench(
             assert np.linalg.norm(result.twist[:3]) <= 0.035 * (1 + 1e-12)
             assert np.linalg.norm(result.twist[3:]) <= 0.026 * (1 + 1e-12)
             np.testing.assert_array_equal(controller.q, result.q_cmd)
+
+
+def test_learned_law_uses_the_libraries_k_d_tree_index(kin: RobotKinematics) -> None:
+    from unittest import mock
+
+    from ltsc_control.core import records as records_module
+
+    rng = np.random.default_rng(5)
+    q_records = Q0 + rng.normal(0.0, 0.4, (40, 7))
+    records = [
+        PoseRecord(s.tip_position, s.tip_rotation, s.q, i)
+        for i, s in enumerate(kin.compute(q) for q in np.clip(q_records, kin.q_min, kin.q_max))
+    ]
+    with mock.patch.object(records_module, "_INDEX_MIN_RECORDS", 1):
+        library = RecordLibrary.from_records(records)
+        plain = make(kin, mode=Mode.LEARNED)
+        plain.set_records(library)  # not indexed yet: the snapshot builds its own
+        library.build_index()  # as the node does, off the control thread
+        shared = make(kin, mode=Mode.LEARNED)
+        shared.set_records(library)
+    assert plain._library is not None and plain._library.indexed
+    assert shared._library is not None and shared._library._index is library._index
+    unindexed = RecordLibrary.from_records(records)  # the linear scan, as the reference
+    reference = make(kin, mode=Mode.LEARNED)
+    reference.set_records(unindexed)
+    assert reference._library is not None and not reference._library.indexed
+    starts = np.clip(Q0 + rng.normal(0.0, 0.4, (30, 7)), kin.q_min + 0.1, kin.q_max - 0.1)
+    used = []
+    for controller in (plain, shared, reference):
+        indices = []
+        for q in starts:
+            controller.set_configuration(q)
+            indices.append(controller.step([3.0, -2.0, 1.0, 0.0, 0.0, 0.0]).record_index)
+        used.append(indices)
+    assert used[0] == used[1] == used[2]
+    assert len(set(used[2])) > 5  # many different records are the closest one
