@@ -27,6 +27,7 @@ Example (a node with its own parameter dataclass)::
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -194,6 +195,19 @@ class LtscNode(Node):
         """Stop what the node started (threads, files); the default does nothing."""
 
 
+def freeze_startup_objects() -> None:
+    """Collect once, then move every object alive now out of the cyclic garbage collector.
+
+    What exists when a node has been built (modules, numba's and rclpy's objects, the
+    model) lives as long as the process; a full collection walks all of it (137 000 objects,
+    ~50 ms, measured up to 155 ms in the running controller), which stalls a 1 kHz loop
+    every few tens of seconds. Frozen, they are never walked; later objects are collected
+    as usual (``gc.freeze``).
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> int:
     """``main`` of an ltsc node: init, build, spin, clean shutdown. Returns the exit status.
 
@@ -226,6 +240,7 @@ def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> 
             name = getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
             print(f"[FATAL] {name}: cannot start: {exc}", file=sys.stderr, flush=True)
             return EXIT_STARTUP_ERROR
+        freeze_startup_objects()
         node.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
