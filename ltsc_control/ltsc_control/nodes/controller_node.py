@@ -8,8 +8,8 @@ Threads (see docs/nodes.md):
   raw subscription on a hidden helper node that no executor spins: see
   ``nodes/wrench_input.py``; the newest finite one is used, the watchdog counts from the
   cycle that took it), calls ``LearnedTaskSpaceController.step`` and publishes
-  ``joint_states``, ``joint_command`` (every cycle), ``ee_pose`` and ``status`` (at their
-  rates). It never waits on the executor.
+  ``joint_command``, ``joint_states`` (every cycle, in that order), ``ee_pose`` and
+  ``status`` (at their rates). It never waits on the executor.
 - **executor** (main thread): ``recorded_poses``, services, parameters (and ``/clock`` with
   ``use_sim_time``). Callbacks only convert messages and enqueue requests for the loop; a
   service waits (bounded) for the loop's reply. The 1 kHz wrench stream never wakes it.
@@ -563,10 +563,11 @@ class ControllerNode(LtscNode):
                     stamp = ros_clock.now().to_msg()
                 else:
                     stamp = time_from_ns(time.time_ns())
-                fill_joint_state(joint_state, stamp, names, result.q_cmd, result.qdot)
-                self._joint_state_pub.publish(joint_state)
+                # The command first: it is what the robot waits for (latency), then the state.
                 fill_joint_state(joint_command, stamp, names, result.q_cmd, result.qdot)
                 self._joint_command_pub.publish(joint_command)
+                fill_joint_state(joint_state, stamp, names, result.q_cmd, result.qdot)
+                self._joint_state_pub.publish(joint_state)
                 if now >= next_pose_ns:
                     next_pose_ns = now + int(1e9 / node_params.ee_pose_rate) - period_ns // 2
                     self._ee_pose_pub.publish(
