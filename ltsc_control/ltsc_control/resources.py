@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+from ltsc_control.core.errors import ScenarioError
+
 
 class ResourceNotFoundError(FileNotFoundError):
     """A package or one of its data files cannot be found."""
@@ -45,3 +47,20 @@ def resource_path(package: str, relative: str) -> Path:
     if not path.exists():
         raise ResourceNotFoundError(f"{relative!r} not found in package {package!r} ({path})")
     return path
+
+
+PACKAGE_PREFIX = "package://"
+
+
+def resolve_scenario_file(value: str) -> Path | None:
+    """The scenario path of a parameter value: None for empty, ``package://<pkg>/<path>``
+    looked up in that package's share folder (ScenarioError if absent), else a file path."""
+    if not value:
+        return None
+    if value.startswith(PACKAGE_PREFIX):
+        package, _, relative = value[len(PACKAGE_PREFIX) :].partition("/")
+        try:
+            return resource_path(package, relative)
+        except ResourceNotFoundError as exc:
+            raise ScenarioError(f"{value}: {exc}") from exc
+    return Path(value).expanduser().absolute()

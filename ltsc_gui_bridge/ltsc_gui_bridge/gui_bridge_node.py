@@ -43,7 +43,7 @@ from ltsc_control.core.params import describe
 from ltsc_control.core.records import quaternion_to_rotation
 from ltsc_control.core.robot_model import BASE_FRAME, build_urdf
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
-from ltsc_control.nodes.controller_node import resolve_scenario_file
+from ltsc_control.resources import resolve_scenario_file
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState

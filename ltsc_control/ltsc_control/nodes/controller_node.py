@@ -71,12 +71,11 @@ from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from ltsc_control.nodes.state_node import LIBRARY_QOS
 from ltsc_control.nodes.wrench_input import WrenchInput, WrenchSubscription
-from ltsc_control.resources import ResourceNotFoundError, resource_path
+from ltsc_control.resources import resolve_scenario_file
 from ltsc_msgs.msg import ControllerStatus, RecordedPoseArray
 from ltsc_msgs.srv import AddRecord, LoadScenario, RecordPose, SetConfiguration, SetMode
 
 NODE_NAME = "controller"
-PACKAGE_PREFIX = "package://"
 DEFAULT_SCENARIO = "package://ltsc_control/scenarios/paper.yaml"
 
 # Commands and state out, every cycle: reliable (a best-effort subscriber matches it too),
@@ -208,19 +207,6 @@ READ_ONLY = (
     "stats_window",
     "publish_robot_description",
 )
-
-
-def resolve_scenario_file(value: str) -> Path | None:
-    """The scenario path of a parameter value: None for empty, package:// looked up."""
-    if not value:
-        return None
-    if value.startswith(PACKAGE_PREFIX):
-        package, _, relative = value[len(PACKAGE_PREFIX) :].partition("/")
-        try:
-            return resource_path(package, relative)
-        except ResourceNotFoundError as exc:
-            raise ScenarioError(f"{value}: {exc}") from exc
-    return Path(value).expanduser().absolute()
 
 
 class _LoopRequest:
