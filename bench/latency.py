@@ -18,11 +18,13 @@ Side by side in the same run, without control work (a SCHED_FIFO 1 kHz thread pu
 joint_command with velocity = 1e-3 · force x): ``baseline_publisher.py --mode echo_poll``,
 the controller node's plumbing (the loop takes handle/wrench itself from a raw
 subscription no executor spins), and ``--mode echo``, the former one (an EventsExecutor
-for handle/wrench in the main thread).
+for handle/wrench in the main thread). The three take turns: ``--rounds`` (4) rounds of
+trials/rounds pushes each, a fresh process per round, so that a stall of the shared machine
+does not land on one of them only; the samples are pooled, each round's p99 is reported.
 
 Target (issue 6): p99 ≤ 2 ms on one machine.
 
-Usage: ``bench/latency.py [--quick] [--trials N]``.
+Usage: ``bench/latency.py [--quick] [--trials N] [--rounds R]``.
 """
 
 from __future__ import annotations
@@ -214,9 +216,26 @@ def run_trials(
         "trials": trials,
         "lost": lost,
         "detected_by": watch.field,
+        "latencies": latencies,
+        "inputs": inputs,
+        "outputs": outputs,
+    }
+
+
+def combine(rounds: list[dict[str, Any]]) -> dict[str, Any]:
+    """One process's rounds as one result: the samples pooled, each round's p99 kept."""
+    latencies = [x for r in rounds for x in r["latencies"]]
+    return {
+        "trials": sum(r["trials"] for r in rounds),
+        "rounds": len(rounds),
+        "lost": sum(r["lost"] for r in rounds),
+        "detected_by": rounds[0]["detected_by"],
         "end_to_end_ms": _ms(summary_us(latencies)),
-        "input_ms": _ms(summary_us(inputs)),
-        "output_ms": _ms(summary_us(outputs)),
+        "input_ms": _ms(summary_us([x for r in rounds for x in r["inputs"]])),
+        "output_ms": _ms(summary_us([x for r in rounds for x in r["outputs"]])),
+        "end_to_end_p99_ms_per_round": [
+            _ms(summary_us(r["latencies"]))["p99"] if r["latencies"] else None for r in rounds
+        ],
     }
 
 
@@ -224,12 +243,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="short smoke run (30 trials)")
     parser.add_argument("--trials", type=int, help="pushes (default 400, quick 30)")
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        help="the processes take turns, trials/rounds pushes each per round, so a noisy "
+        "minute of the machine hits them alike (default 4, quick 1)",
+    )
     parser.add_argument("--domain-id", type=int, help="ROS domain (default: a random one)")
     parser.add_argument("--results-dir", help="where to write latency.json")
     args = parser.parse_args(argv)
     trials = args.trials or (30 if args.quick else 400)
+    rounds = max(1, args.rounds or (1 if args.quick else 4))
+    per_round = [trials // rounds + (1 if i < trials % rounds else 0) for i in range(rounds)]
     domain = benchgraph.choose_domain_id(args.domain_id)
-    print(f"ROS_DOMAIN_ID={domain}, {trials} trials per process")
+    print(f"ROS_DOMAIN_ID={domain}, {trials} trials per process in {rounds} interleaved rounds")
     sys.setswitchinterval(0.0002)  # this process: a publisher thread and an executor
 
     ltsc = benchgraph.VENV_BIN / "ltsc"
@@ -284,15 +311,21 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="ltsc_latency_") as tmp:
         session = RosSession("bench_latency", events_executor=True)
         try:
-            for name, (command, namespace) in phases.items():
-                results[name] = run_trials(session, name, command, namespace, trials, Path(tmp))
+            done: dict[str, list[dict[str, Any]]] = {name: [] for name in phases}
+            for count in per_round:
+                for name, (command, namespace) in phases.items():
+                    done[name].append(
+                        run_trials(session, name, command, namespace, count, Path(tmp))
+                    )
+            results = {name: combine(r) for name, r in done.items()}
         finally:
             session.close()
 
     for name, result in results.items():
         print(
             f"{name}: detected by joint_command {result['detected_by']}; "
-            f"{trials} trials, {result['lost']} lost"
+            f"{trials} trials, {result['lost']} lost; p99 per round (ms): "
+            + ", ".join(f"{v:.2f}" for v in result["end_to_end_p99_ms_per_round"] if v is not None)
         )
         for part, key in (
             ("end to end", "end_to_end_ms"),
