@@ -253,7 +253,8 @@ class LearnedTaskSpaceController:
         self._bounds = self._limits.bounds
         self._zero_wrench = np.zeros(6)
         self._zero_wrench.setflags(write=False)
-        self._no_reshaping = np.zeros(kinematics.nq)  # never written (writable: one signature)
+        self._no_reshaping = np.zeros(kinematics.nq)  # z of the naive law (never read)
+        self._no_reshaping.setflags(write=False)  # read-only, as record.q: one signature
         self._library: RecordLibrary | None = None
         self._records: tuple[PoseRecord, ...] = ()
         self._state = kinematics.compute(self._check_configuration(q_initial, "q_initial"))
@@ -265,22 +266,30 @@ class LearnedTaskSpaceController:
         self._warm_up()
 
     def _warm_up(self) -> None:
-        """Compile (first run on this machine) or load the compiled cycle now, not in the
-        first control cycle; no state changes."""
+        """Compile (first run on this machine) or load the compiled cycle and record search
+        now, not in a control cycle; no state changes."""
         state = self._state
-        _kernel.joint_command(
-            state.q,
-            state.jacobian,
-            np.zeros(6),
-            np.zeros(self._kinematics.nq),
-            True,
-            self._damping,
-            self._null_space_damping,
-            self._qdot_max,
-            self._ts,
-            self._bounds,
-            self._limits.uniform_velocity_scaling,
-        )
+        # z: read-only (naive: _no_reshaping, learned: record.q) or new (null space)
+        for z, reshaping in ((state.q, _kernel.DESCENT), (np.zeros(state.q.size), _kernel.GIVEN)):
+            _kernel.joint_command(
+                state.q,
+                state.jacobian,
+                np.zeros(6),
+                z,
+                reshaping,
+                0.0,
+                self._two_over_range_sq,
+                self._damping,
+                self._null_space_damping,
+                self._qdot_max,
+                self._ts,
+                self._bounds,
+                self._limits.uniform_velocity_scaling,
+            )
+        no_poses = np.zeros((1, 3)), np.zeros((1, 9))  # the types of RecordLibrary's arrays
+        _kernel.closest_record(*no_poses, 0, state.tip_position, state.tip_flat, 1.0, 1.0)
+        no_rows = np.zeros(0, dtype=np.int64)
+        _kernel.closest_among(*no_poses, no_rows, state.tip_position, state.tip_flat, 1.0, 1.0)
 
     @classmethod
     def from_params(
@@ -442,25 +451,31 @@ class LearnedTaskSpaceController:
         mode = self._mode
         workspace_limit = False
         record_index: int | None = None
-        reshaping: FloatArray | None = None  # z of q̇ = J⁺ ẋ + s(N z), before N (Eq. 3–4)
+        reshaping = _kernel.NO_RESHAPING  # what z of q̇ = J⁺ ẋ + s(N z) is (Eq. 3–4)
+        z = self._no_reshaping
+        gain = 0.0
         if mode is Mode.NULL_SPACE:
             twist = self._hold_twist(state)  # pose-hold feedback
-            reshaping = self._elbow_torque(state, w)
+            z, reshaping = self._elbow_torque(state, w), _kernel.GIVEN
         else:
             twist = wrench_to_twist_unchecked(w, self._params)  # v = c_p R f, ω = c_o R τ
             workspace_limit = limit_workspace_velocity(
                 state.tip_position, twist[:3], self._ts, self._limit_params
             )
             if mode is Mode.LEARNED and self._library is not None:
-                record_index = self._library.closest(state.tip_position, state.tip_rotation)
+                record_index = self._library.closest_trusted(state.tip_position, state.tip_flat)
                 if record_index is not None:
-                    reshaping = self._learned_descent(state, self._records[record_index])
+                    record = self._records[record_index]
+                    z, reshaping = record.q, _kernel.DESCENT  # −∇_q f toward q*_rec (Eq. 5)
+                    gain = self._learned_gain(state, record)
         q_cmd, qdot, flags = _kernel.joint_command(
             state.q,
             state.jacobian,
             twist,
-            self._no_reshaping if reshaping is None else reshaping,
-            reshaping is not None,
+            z,
+            reshaping,
+            gain,
+            self._two_over_range_sq,
             self._damping,  # Eq. (2)
             self._null_space_damping,  # N = I − J⁺ J (Eq. 4)
             self._qdot_max,
@@ -485,15 +500,11 @@ class LearnedTaskSpaceController:
             record_index=record_index,
         )
 
-    def _learned_descent(self, state: KinematicState, record: PoseRecord) -> FloatArray:
-        """−∇_q f of Eq. (5) toward ``record`` with x held at x̂ (Eq. 4), before N.
-
-        g = q̇_max w1 / (‖p*_rec − p̂‖ + w2); −∇_q f = 2 g (q*_rec − q̂) ⊘ q_range².
-        """
+    def _learned_gain(self, state: KinematicState, record: PoseRecord) -> float:
+        """g = q̇_max w1 / (‖p*_rec − p̂‖ + w2) of Eq. (5), x held at x̂ (Eq. 4); the
+        compiled cycle forms −∇_q f = g · 2 ⊘ q_range² ⊙ (q*_rec − q̂) from it."""
         distance = math.dist(state.tip_position.tolist(), record.position.tolist())
-        gain = self._qdot_max * self._params.learned_w1 / (distance + self._params.learned_w2)
-        descent: FloatArray = (gain * self._two_over_range_sq) * (record.q - state.q)
-        return descent
+        return self._qdot_max * self._params.learned_w1 / (distance + self._params.learned_w2)
 
     def _elbow_torque(self, state: KinematicState, w: FloatArray) -> FloatArray:
         """Null-space mode: c_ns J_elbowᵀ f with the handle force (base frame) on the elbow."""

@@ -29,6 +29,11 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 
 NEGLIGIBLE_STEP = 1e-15  # rad per cycle: a joint moving less than this never limits α
 
+# What joint_command does with its reshaping_input (z before the projection N, Eq. 3–4).
+NO_RESHAPING = 0  # none: q̇ = J⁺ ẋ (naive law)
+GIVEN = 1  # z = reshaping_input (null-space mode: c_ns J_elbowᵀ f)
+DESCENT = 2  # z = descent_gain · descent_weights ⊙ (reshaping_input − q̂) (learned law, Eq. 5)
+
 # Bits of the flags returned by joint_command.
 JOINT_LIMIT = 1  # a joint command was clamped to the margin band
 VELOCITY_LIMIT = 2  # q̇ was scaled or clipped to the joint velocity limits
@@ -247,7 +252,9 @@ def joint_command(
     jacobian: FloatArray,
     twist: FloatArray,
     reshaping_input: FloatArray,
-    has_reshaping: bool,
+    reshaping: int,
+    descent_gain: float,
+    descent_weights: FloatArray,
     damping: float,
     null_space_damping: float,
     qdot_max: float,
@@ -255,7 +262,8 @@ def joint_command(
     bounds: FloatArray,
     uniform_velocity: bool,
 ) -> tuple[FloatArray, FloatArray, int]:
-    """q_cmd and q̇ of one cycle from the twist and the (unprojected) reshaping vector z.
+    """q_cmd and q̇ of one cycle from the twist and the (unprojected) reshaping vector z
+    (``reshaping``: NO_RESHAPING, GIVEN or DESCENT, see above).
 
     q̇ = J⁺_λ ẋ (Eq. 2) + α · s(N z) with N = I − J⁺_λN J (Eq. 3–4), s the uniform
     scaling to |q̇_i| ≤ q̇_max, α the null-space limit; then the joint velocity limit,
@@ -276,16 +284,23 @@ def joint_command(
             s += pinv[i, k] * twist[k]
         task[i] = s
     flags = 0
+    has_reshaping = reshaping != NO_RESHAPING
     if has_reshaping:
+        if reshaping == DESCENT:  # z = g · w ⊙ (q*_rec − q̂), the learned law's −∇_q f
+            z = np.empty(n)
+            for i in range(n):
+                z[i] = descent_gain * descent_weights[i] * (reshaping_input[i] - q[i])
+        else:
+            z = reshaping_input
         if null_space_damping == damping:
             projector_pinv = pinv
         else:
             projector_pinv = damped_pseudo_inverse(jacobian, null_space_damping)
-        reshaping = project_null_space(jacobian, projector_pinv, reshaping_input)
-        scale_to_max_abs(reshaping, qdot_max)
-        qdot = task + reshaping
+        reshaped = project_null_space(jacobian, projector_pinv, z)
+        scale_to_max_abs(reshaped, qdot_max)
+        qdot = task + reshaped
     else:
-        reshaping = np.zeros(n)
+        reshaped = np.zeros(n)
         qdot = task.copy()
     q_cmd = q + cycle_time * qdot
     if in_band(q_cmd, center, half_width):  # the usual case: no position limit can act
@@ -295,11 +310,11 @@ def joint_command(
     else:
         if has_reshaping:  # reshaping stops at the margin band instead of being clamped
             alpha = null_space_limit_scale(
-                q + cycle_time * task, reshaping, cycle_time, lower, upper, center, half_width
+                q + cycle_time * task, reshaped, cycle_time, lower, upper, center, half_width
             )
             if alpha < 1.0:
                 flags |= NULL_SPACE_LIMIT
-                qdot = task + alpha * reshaping
+                qdot = task + alpha * reshaped
         if limit_joint_velocity(qdot, velocity, inverse_velocity, uniform_velocity):
             flags |= VELOCITY_LIMIT
         q_cmd = q + cycle_time * qdot

@@ -61,6 +61,11 @@ class KinematicState:
         if self._token is not _BUILT_BY_COMPUTE:
             raise TypeError("KinematicState is built only by RobotKinematics.compute()")
 
+    @property
+    def tip_flat(self) -> FloatArray:
+        """tip_rotation flattened row-major, shape (9,) (a read-only view)."""
+        return self.tip_rotation.reshape(9)
+
 
 class RobotKinematics:
     """Forward kinematics and Jacobians of a serial revolute arm from its URDF.

@@ -521,6 +521,19 @@ class RecordLibrary:
             return self._closest_indexed(index, p, r, pp, rr)
         return self._closest_linear(p, r)
 
+    def closest_trusted(self, position: FloatArray, flat_rotation: FloatArray) -> int | None:
+        """:meth:`closest` for a finite float64 position (3,) and row-major flattened
+        rotation (9,), both C-contiguous (e.g. the controller's own state), without the
+        conversions and checks: the control loop's call."""
+        if not self._records:
+            return None
+        index = self._index
+        if index is None:
+            return self._closest_linear(position, flat_rotation)
+        pp = float(position @ position)
+        rr = float(flat_rotation @ flat_rotation)
+        return self._closest_indexed(index, position, flat_rotation, pp, rr)
+
     def _tolerance(self, pp: float, rr: float) -> float:
         """Score margin of :meth:`closest` for a query with |p|^2 = pp and |flat(R)|^2 = rr.
 
