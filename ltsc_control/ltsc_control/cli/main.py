@@ -8,6 +8,8 @@
     ltsc bag info DIR
     ltsc demo [--duration S] [--no-gui] [--namespace NS]
     ltsc params dump [NODE…] [--markdown]
+    ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT]
+    ltsc study template FILE [--weights none|w|pairs] [--force]
 
 Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
 uses to start every node) costs no more than the node itself.
@@ -94,6 +96,25 @@ def _cmd_params_dump(args: argparse.Namespace) -> int:
     return dump(args.nodes)
 
 
+def _cmd_study_analyse(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.study import analyse
+
+    return analyse(args.file, alpha=args.alpha, tlx=args.tlx, json_out=args.json)
+
+
+def _cmd_study_template(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.study import template
+
+    return template(args.file, weights=args.weights, force=args.force)
+
+
+def _alpha(text: str) -> float:
+    value = float(text)
+    if not 0 < value <= 0.5:
+        raise argparse.ArgumentTypeError(f"must be in (0, 0.5], got {text}")
+    return value
+
+
 def _positive(text: str) -> float:
     value = float(text)
     if not value > 0:
@@ -111,7 +132,8 @@ def _non_negative(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ltsc",
-        description="Learned task space control: launch the node graph, run nodes, bags, demo.",
+        description="Learned task space control: launch the node graph, run nodes, bags, demo, "
+        "user study.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -214,6 +236,36 @@ def build_parser() -> argparse.ArgumentParser:
         "--markdown", action="store_true", help="all nodes as Markdown tables (docs/parameters.md)"
     )
     pdump.set_defaults(handler=_cmd_params_dump)
+
+    study = commands.add_parser("study", help="analyse the naive-vs-learned user study")
+    study_commands = study.add_subparsers(dest="study_command", required=True, metavar="COMMAND")
+    sanalyse = study_commands.add_parser(
+        "analyse", help="one-sided Wilcoxon signed-rank tests of a study CSV (docs/study.md)"
+    )
+    sanalyse.add_argument("file", metavar="FILE", help="study CSV file")
+    sanalyse.add_argument(
+        "--alpha", type=_alpha, default=0.05, help="significance level (default 0.05)"
+    )
+    sanalyse.add_argument(
+        "--tlx",
+        choices=("raw", "weighted"),
+        default="raw",
+        help="NASA-TLX score: raw mean or weighted by the pairwise comparisons (default raw)",
+    )
+    sanalyse.add_argument("--json", metavar="OUT", help="also write the results as JSON")
+    sanalyse.set_defaults(handler=_cmd_study_analyse)
+    stemplate = study_commands.add_parser(
+        "template", help="write a study CSV with the header and commented-out example rows"
+    )
+    stemplate.add_argument("file", metavar="FILE")
+    stemplate.add_argument(
+        "--weights",
+        choices=("none", "w", "pairs"),
+        default="none",
+        help="weighted-TLX columns: none, six w_* weights, or 15 pair_* comparisons",
+    )
+    stemplate.add_argument("--force", action="store_true", help="overwrite an existing file")
+    stemplate.set_defaults(handler=_cmd_study_template)
     return parser
 
 
@@ -226,7 +278,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
         return 0
     except CliError as exc:
-        name = " ".join(part for part in (args.command, getattr(args, "bag_command", None)) if part)
+        subcommand = getattr(args, "bag_command", None) or getattr(args, "study_command", None)
+        name = " ".join(part for part in (args.command, subcommand) if part)
         print(f"ltsc {name}: error: {exc}", file=sys.stderr)
         return 2
     return result
