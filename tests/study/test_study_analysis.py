@@ -30,9 +30,11 @@ def brute_force_p(d: list[float]) -> tuple[float, float]:
     dropped): the exact conditional null distribution, by enumeration."""
     nz = [v for v in d if v != 0]
     magnitudes = sorted(abs(v) for v in nz)
+
     def midrank(a: float) -> float:
         positions = [i + 1 for i, m in enumerate(magnitudes) if m == a]
         return sum(positions) / len(positions)
+
     ranks = [midrank(abs(v)) for v in nz]
     observed = sum(r for r, v in zip(ranks, nz, strict=True) if v > 0)
     count = 0
@@ -188,7 +190,7 @@ def test_a_participant_without_n_or_l_is_excluded_and_reported() -> None:
 
 def test_weighted_tlx_needs_weights_on_every_row_used() -> None:
     data = parse_study(_rows("a,1,N,200,50,50,50,50,50,50", "a,1,L,100,40,50,50,50,50,50"))
-    with pytest.raises(StudyAnalysisError, match="line 2: weighted TLX asked for.*'a' task N"):
+    with pytest.raises(StudyAnalysisError, match=r"line 2: weighted TLX asked for.*'a' task N"):
         analyse_study(data, tlx="weighted")
 
 

@@ -7,9 +7,7 @@ import itertools
 import pytest
 from ltsc_control.study.tlx import PAIRS, SUBSCALES, TlxRatings, TlxWeights
 
-RATINGS = TlxRatings(
-    mental=60, physical=45, temporal=50, performance=40, effort=65, frustration=45
-)
+RATINGS = TlxRatings(mental=60, physical=45, temporal=50, performance=40, effort=65, frustration=45)
 
 
 def test_raw_tlx_is_the_mean_of_the_six_ratings() -> None:
@@ -59,9 +57,9 @@ def test_ratings_are_validated_naming_the_subscale(value: object, message: str) 
 def test_ratings_mapping_missing_and_unknown() -> None:
     full = dict.fromkeys(SUBSCALES, 50)
     assert TlxRatings.from_mapping(full).raw() == 50
-    with pytest.raises(ValueError, match="missing subscale.*frustration"):
+    with pytest.raises(ValueError, match=r"missing subscale.*frustration"):
         TlxRatings.from_mapping({k: v for k, v in full.items() if k != "frustration"})
-    with pytest.raises(ValueError, match="unknown subscale.*joy"):
+    with pytest.raises(ValueError, match=r"unknown subscale.*joy"):
         TlxRatings.from_mapping({**full, "joy": 5})
 
 
@@ -120,7 +118,7 @@ def test_comparisons_missing_or_twice() -> None:
     winners = {(a, b): a for a, b in PAIRS}
     partial = dict(winners)
     partial.pop(("effort", "frustration"))
-    with pytest.raises(ValueError, match="missing comparison.*effort/frustration"):
+    with pytest.raises(ValueError, match=r"missing comparison.*effort/frustration"):
         TlxWeights.from_comparisons(partial)
     twice = {**winners, ("physical", "mental"): "mental"}
     with pytest.raises(ValueError, match="comparison mental/physical: given twice"):

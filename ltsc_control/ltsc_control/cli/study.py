@@ -139,9 +139,7 @@ def template_text(weights: WeightColumns = "none") -> str:
     return "\n".join(text) + "\n"
 
 
-def template(
-    path: str | Path, *, weights: WeightColumns = "none", force: bool = False
-) -> int:
+def template(path: str | Path, *, weights: WeightColumns = "none", force: bool = False) -> int:
     """Write :func:`template_text` to ``path`` (an existing file only with ``force``)."""
     path = Path(path)
     if path.exists() and not force:

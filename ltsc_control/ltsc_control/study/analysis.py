@@ -312,4 +312,3 @@ def analyse_study(
         ),
         values=values,
     )
-

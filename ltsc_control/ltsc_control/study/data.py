@@ -34,9 +34,9 @@ from __future__ import annotations
 
 import csv
 import math
-from functools import partial
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 from ltsc_control.study.errors import StudyDataError, TlxError
@@ -197,7 +197,9 @@ def _parse_row(header: Sequence[str], cells: list[str], source: str, line: int) 
     )
 
 
-def _parse_weights(values: dict[str, str], columns: list[str], fail: Callable[[str, str], StudyDataError]) -> TlxWeights:
+def _parse_weights(
+    values: dict[str, str], columns: list[str], fail: Callable[[str, str], StudyDataError]
+) -> TlxWeights:
     if columns[0].startswith("w_"):
         counts: dict[str, int] = {}
         for name, column in zip(SUBSCALES, WEIGHT_COLUMNS, strict=True):
