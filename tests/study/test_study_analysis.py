@@ -72,7 +72,7 @@ def test_one_reversed_smallest_difference_gives_the_papers_w_20() -> None:
     res = signed_rank_naive_greater(naive, LEARNED)
     assert (res.w_plus, res.w_minus, res.signed_rank_sum) == (20, 1, 19)
     assert res.exact_p == pytest.approx(2 / 64)
-    assert round(res.exact_p, 3) == 0.031
+    assert res.exact_p is not None and round(res.exact_p, 3) == 0.031
     assert res.approx_p == pytest.approx(normal_p(20, 6))
     assert res.approx_p == pytest.approx(0.030, abs=0.0005)  # the paper's "p < .03"
     assert res.r == pytest.approx(20 / 21)
@@ -97,8 +97,8 @@ def test_exact_p_agrees_with_the_enumeration_of_sign_flips(seed: int) -> None:
     learned = rng.uniform(100, 200, n)
     d = rng.permutation(rng.uniform(1, 50, n)) * rng.choice([-1, 1], n, p=[0.3, 0.7])
     naive = learned + d
-    res = signed_rank_naive_greater(naive, learned)
-    w, p = brute_force_p(list(np.round(naive - learned, 9)))
+    res = signed_rank_naive_greater(naive.tolist(), learned.tolist())
+    w, p = brute_force_p(np.round(naive - learned, 9).tolist())
     assert res.w_plus == pytest.approx(w)
     assert res.exact_p == pytest.approx(p, rel=1e-12)
     assert res.w_plus + res.w_minus == n * (n + 1) / 2

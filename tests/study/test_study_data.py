@@ -5,7 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from ltsc_control.study.data import PAIR_COLUMNS, WEIGHT_COLUMNS, load_study, parse_study
+from ltsc_control.study.data import (
+    PAIR_COLUMNS,
+    WEIGHT_COLUMNS,
+    StudyData,
+    load_study,
+    parse_study,
+)
 from ltsc_control.study.errors import StudyDataError
 from ltsc_control.study.tlx import PAIRS, TlxWeights
 
@@ -14,7 +20,7 @@ HEADER = "participant,group,task,duration_s," + ",".join(f"tlx_{s}" for s in SUB
 GOOD = "p1,1,N,251.5,60,45,50,40,65,45"
 
 
-def parse(*lines: str) -> object:
+def parse(*lines: str) -> StudyData:
     return parse_study([line + "\n" for line in lines], source="s.csv")
 
 
@@ -42,13 +48,13 @@ def test_weight_columns_and_pair_columns_give_the_same_weights() -> None:
     weights = ("4", "2", "3", "1", "5", "0")
     data = parse(HEADER + "," + ",".join(WEIGHT_COLUMNS), GOOD + "," + ",".join(weights))
     expected = TlxWeights(4, 2, 3, 1, 5, 0)
-    assert data.rows[0].weights == expected  # type: ignore[attr-defined]
+    assert data.rows[0].weights == expected
     score = dict(zip(SUBS, (4, 2, 3, 1, 5, 0), strict=True))
     winners = [a if score[a] > score[b] else b for a, b in PAIRS]
     data = parse(HEADER + "," + ",".join(PAIR_COLUMNS), GOOD + "," + ",".join(winners))
-    assert data.rows[0].weights == expected  # type: ignore[attr-defined]
+    assert data.rows[0].weights == expected
     empty = parse(HEADER + "," + ",".join(WEIGHT_COLUMNS), GOOD + ",,,,,,")
-    assert empty.rows[0].weights is None  # type: ignore[attr-defined]
+    assert empty.rows[0].weights is None
 
 
 @pytest.mark.parametrize(
