@@ -100,17 +100,25 @@ def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
 
 
 @compiled
+def _matvec(matrix: FloatArray, vector: FloatArray) -> FloatArray:
+    """matrix @ vector as a plain loop (a new array): no BLAS call for 6 × 7."""
+    rows, columns = matrix.shape
+    out = np.empty(rows)
+    for i in range(rows):
+        s = 0.0
+        for k in range(columns):
+            s += matrix[i, k] * vector[k]
+        out[i] = s
+    return out
+
+
+@compiled
 def project_null_space(
     jacobian: FloatArray, pseudo_inverse: FloatArray, vector: FloatArray
 ) -> FloatArray:
     """N z = z − J⁺ (J z) (Eq. 4), without forming N; a new array."""
     m, n = jacobian.shape
-    jz = np.zeros(m)
-    for i in range(m):
-        s = 0.0
-        for k in range(n):
-            s += jacobian[i, k] * vector[k]
-        jz[i] = s
+    jz = _matvec(jacobian, vector)
     out = np.empty(n)
     for i in range(n):
         s = vector[i]
@@ -277,12 +285,7 @@ def joint_command(
     n = q.shape[0]
     m = twist.shape[0]
     pinv = damped_pseudo_inverse(jacobian, damping)
-    task = np.empty(n)
-    for i in range(n):
-        s = 0.0
-        for k in range(m):
-            s += pinv[i, k] * twist[k]
-        task[i] = s
+    task = _matvec(pinv, twist)  # J⁺ ẋ (Eq. 2)
     flags = 0
     has_reshaping = reshaping != NO_RESHAPING
     if has_reshaping:

@@ -19,6 +19,7 @@ import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from ltsc_control.study.errors import TlxError
 
@@ -71,13 +72,7 @@ class TlxRatings:
     @classmethod
     def from_mapping(cls, values: Mapping[str, float]) -> TlxRatings:
         """From ``{subscale: rating}``; a missing or unknown subscale is an error."""
-        missing = [name for name in SUBSCALES if name not in values]
-        unknown = sorted(set(values) - set(SUBSCALES))
-        if missing:
-            raise TlxError(f"missing subscale(s): {', '.join(missing)}")
-        if unknown:
-            raise TlxError(f"unknown subscale(s): {', '.join(unknown)}")
-        return cls(**{name: values[name] for name in SUBSCALES})
+        return cls(**_by_subscale(values, "subscale"))
 
     def as_tuple(self) -> tuple[float, ...]:
         return tuple(getattr(self, name) for name in SUBSCALES)
@@ -135,13 +130,7 @@ class TlxWeights:
     @classmethod
     def from_mapping(cls, values: Mapping[str, int]) -> TlxWeights:
         """From ``{subscale: weight}``; a missing or unknown subscale is an error."""
-        missing = [name for name in SUBSCALES if name not in values]
-        unknown = sorted(set(values) - set(SUBSCALES))
-        if missing:
-            raise TlxError(f"missing weight(s): {', '.join(missing)}")
-        if unknown:
-            raise TlxError(f"unknown weight(s): {', '.join(unknown)}")
-        return cls(**{name: values[name] for name in SUBSCALES})
+        return cls(**_by_subscale(values, "weight"))
 
     @classmethod
     def from_comparisons(cls, winners: Mapping[tuple[str, str], str]) -> TlxWeights:
@@ -170,3 +159,14 @@ class TlxWeights:
 
     def as_tuple(self) -> tuple[int, ...]:
         return tuple(getattr(self, name) for name in SUBSCALES)
+
+
+def _by_subscale(values: Mapping[str, Any], what: str) -> dict[str, Any]:
+    """``values`` keyed by exactly the six subscales, in order; else TlxError naming them."""
+    missing = [name for name in SUBSCALES if name not in values]
+    unknown = sorted(set(values) - set(SUBSCALES))
+    if missing:
+        raise TlxError(f"missing {what}(s): {', '.join(missing)}")
+    if unknown:
+        raise TlxError(f"unknown {what}(s): {', '.join(unknown)}")
+    return {name: values[name] for name in SUBSCALES}
