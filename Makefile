@@ -18,7 +18,7 @@ PKG_SETUP := ltsc_control/setup.py ltsc_ftsensor_sim/setup.py ltsc_gui_bridge/se
 # Only a process's own environment is touched: the ROS wheels' bootstrapper sets the library path.
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup demo test lint typecheck pytest bench colcon browser clean distclean
+.PHONY: setup demo test lint typecheck pytest bench colcon browser screenshots clean distclean
 
 setup: $(STAMP_PKGS)
 
@@ -81,3 +81,7 @@ clean:
 
 distclean: clean
 	rm -rf $(VENV)
+
+# The README's GUI screenshots (docs/images), from the browser acceptance test.
+screenshots: setup browser
+	LTSC_SCREENSHOT_DIR=$(abspath docs/images) $(VPY) -m pytest tests/gui/test_gui_acceptance.py

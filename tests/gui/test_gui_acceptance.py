@@ -7,12 +7,15 @@ page's buttons and selector, and a real mouse drag of the virtual handle's gizmo
 scene (its arrow is found by projecting the gizmo through the page's initial camera).
 Effects are checked over ROS (status, ee_pose, markers). Waits are on conditions.
 
-The screenshots go to docs/images/gui_*.png (the README shows them).
+The screenshots go to build/screenshots/gui_*.png, or to the folder in the environment
+variable LTSC_SCREENSHOT_DIR: ``make screenshots`` sets it to docs/images, whose copies the
+README shows (so a plain test run leaves the checkout clean).
 """
 
 from __future__ import annotations
 
 import io
+import os
 import re
 import time
 from pathlib import Path
@@ -30,7 +33,7 @@ from ros_graph import CONFIG_DIR, RosGraph, wait_until
 pytestmark = [pytest.mark.ros, pytest.mark.browser]
 
 ROOT = Path(__file__).resolve().parents[2]
-IMAGES = ROOT / "docs" / "images"
+IMAGES = Path(os.environ.get("LTSC_SCREENSHOT_DIR") or ROOT / "build" / "screenshots")
 SIM_CONFIG = ROOT / "ltsc_ftsensor_sim" / "config" / "ftsensor_sim.yaml"
 PAPER = load_scenario(ROOT / "ltsc_control" / "scenarios" / "paper.yaml")
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
@@ -303,7 +306,7 @@ def page(browser: Any, session: Session) -> Any:
 
 
 def _screenshot(page: Any, name: str | None = None, *, mouse_free: bool = True) -> np.ndarray:
-    """The page as an RGB array (height, width, 3); saved to docs/images/<name> if named,
+    """The page as an RGB array (height, width, 3); saved to IMAGES/<name> if named,
     with the status table in view and, if the mouse is free (not dragging), the headless
     browser's software-WebGL notice closed and the pointer off the gizmo."""
     import imageio.v3 as iio
