@@ -388,6 +388,7 @@ class RosSession:
         self.executor.add_node(self.node)
         # Polled subscriptions live on a node no executor spins (see PolledTopic).
         self.poll_node = rclpy.create_node(f"{name}_poll", context=self.context)
+        self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="bench_spin", daemon=True)
         self._thread.start()
 
@@ -395,12 +396,19 @@ class RosSession:
         from rclpy.executors import ExternalShutdownException
 
         with contextlib.suppress(ExternalShutdownException):
-            while self.context.ok():
+            while self.context.ok() and not self._stopping.is_set():
                 self.executor.spin_once(timeout_sec=0.1)
 
     def close(self) -> None:
-        self._rclpy.try_shutdown(context=self.context)
+        """Stop spinning, shut the executor down and drop it, then the nodes and the context
+        (an EventsExecutor left to the interpreter's exit can abort the process there)."""
+        self._stopping.set()
         self._thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.executor = None
+        self.poll_node.destroy_node()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
 
 
 # ----------------------------------------------------------------------------- profiling

@@ -253,6 +253,7 @@ class RosClient:
         # CPU, so the test process keeps up with joint_states on 2 cores.
         self._executor = EventsExecutor(context=self.context)
         self._executor.add_node(self.node)
+        self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self._clients: dict[str, Any] = {}
@@ -261,7 +262,7 @@ class RosClient:
         from rclpy.executors import ExternalShutdownException
 
         with contextlib.suppress(ExternalShutdownException):
-            while self.context.ok():
+            while self.context.ok() and not self._stopping.is_set():
                 self._executor.spin_once(timeout_sec=0.05)
 
     def subscribe(
@@ -324,11 +325,17 @@ class RosClient:
         return int(self.node.count_subscribers(full))
 
     def close(self) -> None:
+        """Stop spinning, then shut the executor down and drop it, then the node and the
+        context: in that order, now. An EventsExecutor left to the interpreter's exit can
+        abort the process there ("terminate called without an active exception")."""
         import rclpy
 
-        self._executor.shutdown(timeout_sec=1.0)
-        rclpy.try_shutdown(context=self.context)
+        self._stopping.set()
         self._thread.join(timeout=2.0)
+        self._executor.shutdown(timeout_sec=1.0)
+        self._executor = None  # the C++ executor is destroyed here, not at exit
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
 
 
 class RosGraph:
