@@ -30,7 +30,7 @@ from ltsc_control.core import cycle_kernel as _kernel
 from ltsc_control.core import params as _params
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.kinematics import KinematicState, RobotKinematics
-from ltsc_control.core.laws import pose_hold_twist
+from ltsc_control.core.laws import learned_gain, pose_hold_twist
 from ltsc_control.core.limits import (
     JointLimits,
     LimitParams,
@@ -270,26 +270,32 @@ class LearnedTaskSpaceController:
         now, not in a control cycle; no state changes."""
         state = self._state
         # z: read-only (naive: _no_reshaping, learned: record.q) or new (null space)
-        for z, reshaping in ((state.q, _kernel.DESCENT), (np.zeros(state.q.size), _kernel.GIVEN)):
-            _kernel.joint_command(
-                state.q,
-                state.jacobian,
-                np.zeros(6),
-                z,
-                reshaping,
-                0.0,
-                self._two_over_range_sq,
-                self._damping,
-                self._null_space_damping,
-                self._qdot_max,
-                self._ts,
-                self._bounds,
-                self._limits.uniform_velocity_scaling,
-            )
+        self._joint_command(state, np.zeros(6), state.q, _kernel.DESCENT, 0.0)
+        self._joint_command(state, np.zeros(6), np.zeros(state.q.size), _kernel.GIVEN, 0.0)
         no_poses = np.zeros((1, 3)), np.zeros((1, 9))  # the types of RecordLibrary's arrays
         _kernel.closest_record(*no_poses, 0, state.tip_position, state.tip_flat, 1.0, 1.0)
         no_rows = np.zeros(0, dtype=np.int64)
         _kernel.closest_among(*no_poses, no_rows, state.tip_position, state.tip_flat, 1.0, 1.0)
+
+    def _joint_command(
+        self, state: KinematicState, twist: FloatArray, z: FloatArray, reshaping: int, gain: float
+    ) -> tuple[FloatArray, FloatArray, int]:
+        """``cycle_kernel.joint_command`` with this controller's parameters and bounds."""
+        return _kernel.joint_command(
+            state.q,
+            state.jacobian,
+            twist,
+            z,
+            reshaping,
+            gain,
+            self._two_over_range_sq,
+            self._damping,  # Eq. (2)
+            self._null_space_damping,  # N = I − J⁺ J (Eq. 4)
+            self._qdot_max,
+            self._ts,
+            self._bounds,
+            self._limits.uniform_velocity_scaling,
+        )
 
     @classmethod
     def from_params(
@@ -466,23 +472,17 @@ class LearnedTaskSpaceController:
                 record_index = self._library.closest_trusted(state.tip_position, state.tip_flat)
                 if record_index is not None:
                     record = self._records[record_index]
-                    z, reshaping = record.q, _kernel.DESCENT  # −∇_q f toward q*_rec (Eq. 5)
-                    gain = self._learned_gain(state, record)
-        q_cmd, qdot, flags = _kernel.joint_command(
-            state.q,
-            state.jacobian,
-            twist,
-            z,
-            reshaping,
-            gain,
-            self._two_over_range_sq,
-            self._damping,  # Eq. (2)
-            self._null_space_damping,  # N = I − J⁺ J (Eq. 4)
-            self._qdot_max,
-            self._ts,
-            self._bounds,
-            self._limits.uniform_velocity_scaling,
-        )
+                    # −∇_q f = g · 2 ⊘ q_range² ⊙ (q*_rec − q̂) toward the record (Eq. 5),
+                    # formed in the compiled cycle from g = q̇_max w1 / (‖p*_rec − p̂‖ + w2)
+                    z, reshaping = record.q, _kernel.DESCENT
+                    gain = learned_gain(
+                        state.tip_position,
+                        record.position,
+                        w1=self._params.learned_w1,
+                        w2=self._params.learned_w2,
+                        qdot_max=self._qdot_max,
+                    )
+        q_cmd, qdot, flags = self._joint_command(state, twist, z, reshaping, gain)
         if flags & _kernel.NON_FINITE:  # q_cmd = q̂ and q̇ = 0 already: never emit NaN/inf
             twist = np.zeros(6)
         self._state = self._kinematics.compute_trusted(q_cmd.copy())
@@ -499,12 +499,6 @@ class LearnedTaskSpaceController:
             mode=mode,
             record_index=record_index,
         )
-
-    def _learned_gain(self, state: KinematicState, record: PoseRecord) -> float:
-        """g = q̇_max w1 / (‖p*_rec − p̂‖ + w2) of Eq. (5), x held at x̂ (Eq. 4); the
-        compiled cycle forms −∇_q f = g · 2 ⊘ q_range² ⊙ (q*_rec − q̂) from it."""
-        distance = math.dist(state.tip_position.tolist(), record.position.tolist())
-        return self._qdot_max * self._params.learned_w1 / (distance + self._params.learned_w2)
 
     def _elbow_torque(self, state: KinematicState, w: FloatArray) -> FloatArray:
         """Null-space mode: c_ns J_elbowᵀ f with the handle force (base frame) on the elbow."""

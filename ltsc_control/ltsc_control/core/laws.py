@@ -130,8 +130,8 @@ def learned_gain(
 
     position, record_position: tip positions (m, base frame); w1, w2 in m; q̇_max in rad/s.
     """
-    d = position - record_position
-    return qdot_max * w1 / (math.sqrt(float(d @ d)) + w2)
+    distance = math.dist(position.tolist(), record_position.tolist())  # floats: cheap for 3
+    return qdot_max * w1 / (distance + w2)
 
 
 def learned_objective(

@@ -443,34 +443,19 @@ class RecordLibrary:
         """Rows d_pos (m) and d_rot (Frobenius) of a pose to every record, shape (2, n)."""
         p = np.asarray(position, dtype=np.float64).reshape(3)
         r = np.asarray(rotation, dtype=np.float64).reshape(9)
-        return self._metrics_of(p, r, float(p @ p), None)
-
-    def _metrics_of(
-        self, p: FloatArray, r: FloatArray, pp: float, rows: npt.NDArray[np.intp] | None
-    ) -> FloatArray:
-        """d_pos and d_rot rows, shape (2, m), to every record (rows None) or to ``rows``."""
-        if rows is None:
-            n = len(self._records)
-            positions, rotations = self._positions[:n], self._rotations[:n]
-            squared_norms = self._squared_norms[:n]
-        else:
-            positions, rotations = self._positions[rows], self._rotations[rows]
-            squared_norms = self._squared_norms[rows]
-        m = positions.shape[0]
-        out = np.empty((2, m))
+        n = len(self._records)
+        positions, rotations = self._positions[:n], self._rotations[:n]
+        out = np.empty((2, n))
         # |p_i - p|^2 = |p_i|^2 - 2 p_i.p + |p|^2 ;
         # ||I - R_i^T R||_F^2 = 2 (3 - trace(R_i^T R)) with trace(R_i^T R) = flat(R_i) . flat(R)
-        if m <= _BLOCK_ROWS:
-            np.matmul(positions, p, out=out[0])
-            np.matmul(rotations, r, out=out[1])
-        else:  # blocks keep OpenBLAS's gemv single-threaded: threaded, 10x slower on a busy CPU
-            for start in range(0, m, _BLOCK_ROWS):
-                stop = min(start + _BLOCK_ROWS, m)
-                np.matmul(positions[start:stop], p, out=out[0, start:stop])
-                np.matmul(rotations[start:stop], r, out=out[1, start:stop])
+        # Blocks keep OpenBLAS's gemv single-threaded: threaded, it was 10x slower on a busy CPU.
+        for start in range(0, n, _BLOCK_ROWS):
+            stop = min(start + _BLOCK_ROWS, n)
+            np.matmul(positions[start:stop], p, out=out[0, start:stop])
+            np.matmul(rotations[start:stop], r, out=out[1, start:stop])
         out *= -2.0
-        out[0] += squared_norms
-        out[0] += pp
+        out[0] += self._squared_norms[:n]
+        out[0] += float(p @ p)
         out[1] += 6.0
         np.maximum(out, 0.0, out=out)  # rounding can make a tiny square negative
         return np.sqrt(out, out=out)
