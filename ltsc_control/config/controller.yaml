@@ -57,6 +57,11 @@
     learned_w1: 0.07
     # w2, keeps the learned objective bounded at the record position [m]; Eq. (5)
     learned_w2: 0.06
+    # the joints Eq. (5)'s gradient is taken in. normalised: u = q ⊘ q_range, z = −∇_u f = 2
+    # g (q*_rec − q) ⊘ q_range (rad/s, a joint velocity; 90 % return to a record in ≈ 11 s);
+    # joint: the literal −∇_q f = 2 g (q*_rec − q) ⊘ q_range² (1/s; ≈ 67 s, q̇_max never
+    # acts). See docs/method.md; Eq. (4)-(5)
+    learned_gradient: normalised
     # q̇_max of Eq. (5); also bounds every joint of q̇_LRN and of the null-space reshaping
     # velocity [°/s]; Eq. (4)-(5)
     qdot_max_deg_s: 30.0

@@ -24,7 +24,9 @@ from ltsc_control.core.laws import learned_objective, learned_objective_gradient
 from ltsc_control.core.limits import LimitParams
 from ltsc_control.core.params import describe, to_mapping
 from ltsc_control.core.records import PoseRecord, RecordLibrary
+from ltsc_control.core.scenario import load_scenario
 from ltsc_control.core.twist import TwistParams
+from ltsc_control.resources import resource_path
 
 ROOT = Path(__file__).resolve().parents[2]
 Q0 = np.radians([10.0, 40.0, 0.0, -70.0, 10.0, 50.0, 0.0])
@@ -345,41 +347,73 @@ def test_controller_steps_equal_the_law_functions(kin: RobotKinematics) -> None:
         assert 0.0 < np.linalg.norm(result.twist) < 1e-6
 
 
-def test_learned_mode_converges_to_the_record_with_the_same_tip_pose(
-    kin: RobotKinematics,
-) -> None:
-    """Zero force in LEARNED mode: the arm moves in its self-motion to the recorded shape.
+def _reshaped_return(
+    kin: RobotKinematics, q_record: np.ndarray, gradient: str, horizon: float
+) -> tuple[float | None, float, float, float, bool]:
+    """Record at ``q_record``, reshape the arm along its self-motion (20 N along −x on the elbow for
+    3 s in NULL_SPACE), then hold zero force in LEARNED at Ts = 1 ms.
 
-    The record is made by 8 s of null-space pushing from Q0 (same tip pose, elbow moved).
-    The simulation uses Ts = 0.01 s (150 s in 15 000 steps): Eq. (5)'s rate near the
-    record is 2 q̇_max (w1/w2) / range² ≈ 0.03–0.07 1/s, i.e. a time constant of ~30 s.
-    No drift correction is used in the learned law; the tip is checked every step.
-    """
-    q_rec, record = null_space_record(kin, seconds=8.0)
-    start = kin.compute(Q0)
-    assert np.linalg.norm(record.position - start.tip_position) < 1e-6
-    assert rotation_angle(record.rotation, start.tip_rotation) < 1e-6
-    assert np.linalg.norm(q_rec - Q0) > 0.3  # a clearly different arm shape
+    Returns (90 % return time s or None within ``horizon``, worst tip drift m, worst angle
+    drift rad, peak joint speed rad/s, objective decreased monotonically)."""
+    recorder = make(kin, q=q_record, mode=Mode.LEARNED)
+    record = recorder.make_record(stamp_ns=1)
     library = RecordLibrary()
     library.add(record)
-    controller = make(kin, mode=Mode.LEARNED, cycle_time=0.01)
+    shaper = make(kin, q=q_record, mode=Mode.NULL_SPACE)
+    for _ in range(3000):
+        shaper.step([-20.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    q_start = shaper.q
+    error_start = np.linalg.norm(q_start - q_record)
+    assert math.degrees(error_start) > 10.0  # a clearly different arm shape
+    controller = make(kin, q=q_start, mode=Mode.LEARNED, learned_gradient=gradient)
     controller.set_records(library)
     objective = {"q_range": kin.q_range, "w1": 0.07, "w2": 0.06, "qdot_max": math.radians(30)}
     f_previous = math.inf
-    worst_position = worst_angle = 0.0
-    for i in range(15000):
+    monotonic = True
+    worst_position = worst_angle = peak = 0.0
+    for i in range(round(horizon / 0.001)):
         result = controller.step(np.zeros(6))
         assert result.record_index == 0
         state = controller.state
         worst_position = max(worst_position, np.linalg.norm(state.tip_position - record.position))
         worst_angle = max(worst_angle, rotation_angle(state.tip_rotation, record.rotation))
+        peak = max(peak, float(np.max(np.abs(result.qdot))))
         if i % 500 == 0:
-            f = learned_objective(state.q, state.tip_position, q_rec, record.position, **objective)
-            assert f < f_previous  # Eq. (5) decreases monotonically
+            f = learned_objective(
+                state.q, state.tip_position, record.q, record.position, **objective
+            )
+            monotonic &= f < f_previous
             f_previous = f
-    assert worst_position < 0.5e-3
-    assert math.degrees(worst_angle) < 0.05
-    assert np.linalg.norm(controller.q - q_rec) < 0.02 * np.linalg.norm(Q0 - q_rec)
+        if np.linalg.norm(state.q - record.q) <= 0.1 * error_start:
+            return (i + 1) * 0.001, worst_position, worst_angle, peak, monotonic
+    return None, worst_position, worst_angle, peak, monotonic
+
+
+@pytest.mark.parametrize(
+    ("gradient", "low", "high"),
+    [("normalised", 8.0, 13.0), ("joint", 40.0, 70.0)],
+)
+def test_learned_mode_returns_to_the_record_with_the_tip_held(
+    kin: RobotKinematics, gradient: str, low: float, high: float
+) -> None:
+    """Zero force in LEARNED: the arm moves along its self-motion back to the recorded shape.
+
+    At the paper scenario's reference configuration, Ts = 1 ms, after 16° of null-space
+    reshaping: measured 90 % return in 10.0 s with the normalised gradient (peak 2.3 °/s,
+    tip drift 0.0012 mm / 0.0002°) and 51.6 s with the literal ∇_q f (method.md: ≈ 10–11 s
+    against 50–67 s). The tip is
+    checked every cycle; the learned law has no drift correction of its own.
+    """
+    scenario = load_scenario(resource_path("ltsc_control", "scenarios/paper.yaml"))
+    assert scenario.reference_configuration is not None
+    t90, position, angle, peak, monotonic = _reshaped_return(
+        kin, scenario.reference_configuration, gradient, horizon=high
+    )
+    assert t90 is not None and low <= t90 <= high, t90
+    assert monotonic  # Eq. (5) decreases along the way
+    assert position < 0.5e-3
+    assert math.degrees(angle) < 0.05
+    assert peak <= math.radians(30.0) + 1e-12
 
 
 def test_null_space_pushing_for_60_s_moves_the_elbow_and_holds_the_tip(

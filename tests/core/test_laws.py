@@ -162,9 +162,16 @@ def test_force_at_the_tip_cannot_drive_null_space_motion(
 # ----------------------------------------------------------------------------- Eq. (3)–(5)
 
 
-def test_learned_objective_and_gradient(kin: RobotKinematics, configurations: np.ndarray) -> None:
+@pytest.mark.parametrize("gradient", ["normalised", "joint"])
+def test_learned_objective_and_gradient(
+    kin: RobotKinematics, configurations: np.ndarray, gradient: str
+) -> None:
+    """f of Eq. (5) written out, and its gradient against central differences: in the
+    normalised joints u = q ⊘ q_range (default) or in q (the literal reading)."""
     rng = np.random.default_rng(7)
     q_range = kin.q_range
+    # dq/du_i = q_range_i: a step h in u_i is a step h · q_range_i in q_i.
+    step_scale = q_range if gradient == "normalised" else np.ones(7)
     for q in configurations[:50]:
         q_rec = rng.uniform(kin.q_min, kin.q_max)
         p = rng.normal(size=3)
@@ -174,11 +181,11 @@ def test_learned_objective_and_gradient(kin: RobotKinematics, configurations: np
         expected = QDOT_MAX * W1 / (np.linalg.norm(p_rec - p) + W2)
         expected *= np.sum(((q_rec - q) / q_range) ** 2)
         assert f == pytest.approx(expected, rel=1e-12)
-        grad = laws.learned_objective_gradient(q, p, q_rec, p_rec, **kwargs)
+        grad = laws.learned_objective_gradient(q, p, q_rec, p_rec, gradient=gradient, **kwargs)
         fd = np.zeros(7)
         for i in range(7):  # x held at x̂: only q moves
             dq = np.zeros(7)
-            dq[i] = 1e-6
+            dq[i] = 1e-6 * step_scale[i]
             fd[i] = (
                 laws.learned_objective(q + dq, p, q_rec, p_rec, **kwargs)
                 - laws.learned_objective(q - dq, p, q_rec, p_rec, **kwargs)
@@ -187,8 +194,29 @@ def test_learned_objective_and_gradient(kin: RobotKinematics, configurations: np
         # The minimum is at the record: the gradient vanishes there.
         assert laws.learned_objective(q_rec, p, q_rec, p_rec, **kwargs) == 0.0
         np.testing.assert_array_equal(
-            laws.learned_objective_gradient(q_rec, p, q_rec, p_rec, **kwargs), 0.0
+            laws.learned_objective_gradient(q_rec, p, q_rec, p_rec, gradient=gradient, **kwargs),
+            0.0,
         )
+
+
+def test_normalised_gradient_is_a_joint_velocity_that_q_dot_max_can_limit(
+    kin: RobotKinematics,
+) -> None:
+    """method.md's reasons (1)-(2): −∇_u f is q̇_max · (2 w1/w2) · e_u at the record position,
+    so a full-range error asks for 2 · 0.07/0.06 · 30 °/s = 70 °/s > q̇_max and the clip
+    acts; −∇_q f for the same error stays below 2 · 0.07/0.06 · 30 °/s / q_range ≤ 17 °/s."""
+    q = np.zeros(7)
+    q_rec = 0.5 * kin.q_range  # half of each range: e_u = 0.5
+    p = np.zeros(3)
+    kwargs = {"q_range": kin.q_range, "w1": W1, "w2": W2, "qdot_max": QDOT_MAX}
+    normalised = -laws.learned_objective_gradient(q, p, q_rec, p, **kwargs)
+    joint = -laws.learned_objective_gradient(q, p, q_rec, p, gradient="joint", **kwargs)
+    np.testing.assert_allclose(normalised, QDOT_MAX * 2 * W1 / W2 * 0.5, rtol=1e-12)
+    assert np.all(normalised > QDOT_MAX)  # the q̇_max clip acts
+    assert np.all(joint < QDOT_MAX)  # it never can with the literal form
+    np.testing.assert_allclose(joint, normalised / kin.q_range, rtol=1e-12)
+    with pytest.raises(ValueError, match="gradient"):
+        laws.learned_objective_gradient(q, p, q_rec, p, gradient="radians", **kwargs)
 
 
 def test_learned_law_without_record_is_the_naive_law(

@@ -45,6 +45,8 @@ from ltsc_control.core.twist import TwistParams, wrench_to_twist_unchecked
 FloatArray = npt.NDArray[np.float64]
 _P = TypeVar("_P")
 
+LEARNED_GRADIENTS = ("normalised", "joint")  # see ControllerParams.learned_gradient
+
 
 class Mode(IntEnum):
     """Control mode; the numbers are those of the ltsc_msgs constants."""
@@ -122,6 +124,16 @@ class ControllerParams(TwistParams, LimitParams):
         minimum=0.0,
         exclusive_minimum=True,
     )
+    learned_gradient: str = param(
+        "normalised",
+        unit="",
+        description="the joints Eq. (5)'s gradient is taken in. normalised: u = q ⊘ q_range, "
+        "z = −∇_u f = 2 g (q*_rec − q) ⊘ q_range (rad/s, a joint velocity; 90 % return to a "
+        "record in ≈ 11 s); joint: the literal −∇_q f = 2 g (q*_rec − q) ⊘ q_range² (1/s; "
+        "≈ 67 s, q̇_max never acts). See docs/method.md",
+        equation="Eq. (4)-(5)",
+        choices=LEARNED_GRADIENTS,
+    )
     qdot_max_deg_s: float = param(
         30.0,
         unit="°/s",
@@ -194,6 +206,25 @@ def _subset(cls: type[_P], source: object) -> _P:
     return cls(**{info.name: getattr(source, info.name) for info in _params.describe(cls)})
 
 
+def descent_weights(q_range: FloatArray, gradient: str) -> FloatArray:
+    """w of the learned descent z = g · w ⊙ (q*_rec − q̂) (Eq. 5), read-only (n,).
+
+    normalised: w = 2 ⊘ q_range (−∇_u f with u = q ⊘ q_range; z in rad/s);
+    joint: w = 2 ⊘ q_range² (the literal −∇_q f; z in 1/s).
+    """
+    if gradient == "normalised":
+        weights = 2.0 / q_range
+    elif gradient == "joint":
+        weights = 2.0 / (q_range * q_range)
+    else:
+        raise ParameterError(
+            f"learned_gradient: expected one of {list(LEARNED_GRADIENTS)}, got {gradient!r}"
+        )
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    weights.setflags(write=False)
+    return weights
+
+
 class StepResult(NamedTuple):
     """Outcome of one cycle (immutable; a named tuple: cheap to build at 1 kHz). Arrays are
     fresh (owned by the caller).
@@ -249,7 +280,7 @@ class LearnedTaskSpaceController:
         self._damping = params.damping
         self._null_space_damping = params.null_space_damping
         self._qdot_max = params.qdot_max
-        self._two_over_range_sq = 2.0 / (kinematics.q_range * kinematics.q_range)  # Eq. (5)
+        self._descent_weights = descent_weights(kinematics.q_range, params.learned_gradient)
         self._bounds = self._limits.bounds
         self._zero_wrench = np.zeros(6)
         self._zero_wrench.setflags(write=False)
@@ -288,7 +319,7 @@ class LearnedTaskSpaceController:
             z,
             reshaping,
             gain,
-            self._two_over_range_sq,
+            self._descent_weights,
             self._damping,  # Eq. (2)
             self._null_space_damping,  # N = I − J⁺ J (Eq. 4)
             self._qdot_max,
@@ -472,7 +503,7 @@ class LearnedTaskSpaceController:
                 record_index = self._library.closest_trusted(state.tip_position, state.tip_flat)
                 if record_index is not None:
                     record = self._records[record_index]
-                    # −∇_q f = g · 2 ⊘ q_range² ⊙ (q*_rec − q̂) toward the record (Eq. 5),
+                    # z = g · w ⊙ (q*_rec − q̂) toward the record (Eq. 5, w: descent_weights),
                     # formed in the compiled cycle from g = q̇_max w1 / (‖p*_rec − p̂‖ + w2)
                     z, reshaping = record.q, _kernel.DESCENT
                     gain = learned_gain(

@@ -3,8 +3,9 @@
 All vectors are in the base frame; twists are [v (m/s); ω (rad/s)], joint velocities rad/s.
 
 - Eq. (2), naive:    q_cmd = q̂ + Ts · J⁺ ẋ_cmd,  J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹
-- Eq. (3)–(5), learned: q_cmd = q̂ + Ts · (J⁺ ẋ_cmd + q̇_LRN),  q̇_LRN = −N ∇_q f |_(x̂, q̂),
-  N = I − J⁺ J,  f = q̇_max · w1 / (‖p*_rec − p‖ + w2) · ‖(q*_rec − q) ⊘ q_range‖²
+- Eq. (3)–(5), learned: q_cmd = q̂ + Ts · (J⁺ ẋ_cmd + q̇_LRN),  q̇_LRN = −N ∇_u f |_(x̂, q̂),
+  N = I − J⁺ J,  f = q̇_max · w1 / (‖p*_rec − p‖ + w2) · ‖(q*_rec − q) ⊘ q_range‖²,
+  the gradient in the normalised joints u = q ⊘ q_range (or in q: ``gradient="joint"``)
 - null space (reading): q̇ = c_ns · N · J_elbowᵀ f_base, saturated to q̇_max, plus J⁺ of a
   small twist that holds the tip pose captured on entering the mode.
 
@@ -161,13 +162,23 @@ def learned_objective_gradient(
     w1: float,
     w2: float,
     qdot_max: float,
+    gradient: str = "normalised",
 ) -> FloatArray:
-    """∇_q f of Eq. (5) with x held at x̂ (Eq. 4): −2 g (q*_rec − q) ⊘ q_range², shape (n,).
+    """The gradient of Eq. (5) with x held at x̂ (Eq. 4), shape (n,).
 
-    g = q̇_max w1 / (‖p*_rec − p̂‖ + w2) does not depend on q because x is held at x̂.
+    gradient "normalised" (default, method.md "reading, revised"): ∇_u f with
+    u = q ⊘ q_range, = −2 g (q*_rec − q) ⊘ q_range (rad/s); "joint": the literal ∇_q f
+    = −2 g (q*_rec − q) ⊘ q_range² (1/s). g = q̇_max w1 / (‖p*_rec − p̂‖ + w2) does not
+    depend on q because x is held at x̂.
     """
     gain = learned_gain(position, record_position, w1=w1, w2=w2, qdot_max=qdot_max)
-    result: FloatArray = (-2.0 * gain) * (record_q - q) / (q_range * q_range)
+    if gradient == "normalised":
+        scale = q_range
+    elif gradient == "joint":
+        scale = q_range * q_range
+    else:
+        raise ValueError(f"gradient: expected 'normalised' or 'joint', got {gradient!r}")
+    result: FloatArray = (-2.0 * gain) * (record_q - q) / scale
     return result
 
 
@@ -183,15 +194,25 @@ def learned_null_space_velocity(
     w1: float,
     w2: float,
     qdot_max: float,
+    gradient: str = "normalised",
 ) -> FloatArray:
-    """q̇_LRN = −N ∇_q f (Eq. 4), clipped so that no joint exceeds q̇_max (rad/s).
+    """q̇_LRN = −N ∇f (Eq. 4), clipped so that no joint exceeds q̇_max (rad/s).
 
+    ∇f as :func:`learned_objective_gradient` (``gradient``: "normalised" or "joint").
     The clip scales the whole vector (reading: keeps its direction and the null space).
     """
-    gradient = learned_objective_gradient(
-        q, position, record_q, record_position, q_range=q_range, w1=w1, w2=w2, qdot_max=qdot_max
+    descent = learned_objective_gradient(
+        q,
+        position,
+        record_q,
+        record_position,
+        q_range=q_range,
+        w1=w1,
+        w2=w2,
+        qdot_max=qdot_max,
+        gradient=gradient,
     )
-    qdot = project_null_space(jacobian, pseudo_inverse, -gradient)
+    qdot = project_null_space(jacobian, pseudo_inverse, -descent)
     scale_to_max_abs(qdot, qdot_max)
     return qdot
 
@@ -210,6 +231,7 @@ def learned_joint_velocity(
     w2: float,
     qdot_max: float,
     null_space_damping: float | None = None,
+    gradient: str = "normalised",
 ) -> FloatArray:
     """q̇ = J⁺ ẋ_cmd + q̇_LRN (Eq. 3), rad/s; equals the naive law without a record.
 
@@ -235,6 +257,7 @@ def learned_joint_velocity(
         w1=w1,
         w2=w2,
         qdot_max=qdot_max,
+        gradient=gradient,
     )
 
 
