@@ -10,6 +10,8 @@
     ltsc params dump [NODE…] [--markdown]
     ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT]
     ltsc study template FILE [--weights none|w|pairs] [--force]
+    ltsc topic list|info|pub|echo|hz …      (ros2 topic's syntax, see cli/topic.py)
+    ltsc service list|type|call …           (ros2 service's syntax, see cli/service.py)
 
 Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
 uses to start every node) costs no more than the node itself.
@@ -23,6 +25,9 @@ import sys
 from collections.abc import Sequence
 
 from ltsc_control.cli.errors import CliError
+from ltsc_control.cli.ros_errors import RosToolError
+from ltsc_control.cli.service import add_service_command
+from ltsc_control.cli.topic import add_topic_command
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -266,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     stemplate.add_argument("--force", action="store_true", help="overwrite an existing file")
     stemplate.set_defaults(handler=_cmd_study_template)
+
+    add_topic_command(commands)
+    add_service_command(commands)
     return parser
 
 
@@ -277,8 +285,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. head: not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
         return 0
-    except CliError as exc:
-        subcommand = getattr(args, "bag_command", None) or getattr(args, "study_command", None)
+    except (CliError, RosToolError) as exc:
+        subcommand = next(
+            (
+                getattr(args, verb)
+                for verb in ("bag_command", "study_command", "topic_command", "service_command")
+                if getattr(args, verb, None)
+            ),
+            None,
+        )
         name = " ".join(part for part in (args.command, subcommand) if part)
         print(f"ltsc {name}: error: {exc}", file=sys.stderr)
         return 2
