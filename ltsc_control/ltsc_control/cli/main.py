@@ -8,7 +8,7 @@
     ltsc bag info DIR
     ltsc demo [--duration S] [--no-gui] [--namespace NS]
     ltsc params dump [NODE…] [--markdown]
-    ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT]
+    ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT] [--plot OUT.png]
     ltsc study template FILE [--weights none|w|pairs] [--force]
     ltsc topic list|info|pub|echo|hz …      (ros2 topic's syntax, see cli/topic.py)
     ltsc service list|type|call …           (ros2 service's syntax, see cli/service.py)
@@ -104,7 +104,7 @@ def _cmd_params_dump(args: argparse.Namespace) -> int:
 def _cmd_study_analyse(args: argparse.Namespace) -> int:
     from ltsc_control.cli.study import analyse
 
-    return analyse(args.file, alpha=args.alpha, tlx=args.tlx, json_out=args.json)
+    return analyse(args.file, alpha=args.alpha, tlx=args.tlx, json_out=args.json, plot=args.plot)
 
 
 def _cmd_study_template(args: argparse.Namespace) -> int:
@@ -258,6 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="NASA-TLX score: raw mean or weighted by the pairwise comparisons (default raw)",
     )
     sanalyse.add_argument("--json", metavar="OUT", help="also write the results as JSON")
+    sanalyse.add_argument(
+        "--plot", metavar="OUT.png", help="also draw the paper's Fig. 5 as a PNG (matplotlib)"
+    )
     sanalyse.set_defaults(handler=_cmd_study_analyse)
     stemplate = study_commands.add_parser(
         "template", help="write a study CSV with the header and commented-out example rows"

@@ -4,9 +4,9 @@ Like ros2cli's direct node (this machine has no ros2 daemon): one hidden node,
 ``/_ltsc_cli_<pid>``, in the namespace ``/``, so relative names resolve against ``/`` exactly as
 with ``ros2 topic ...`` (the ``ltsc launch`` graph is under ``/ltsc``: write
 ``/ltsc/handle/wrench``). The domain is ``ROS_DOMAIN_ID``, as for every node. rclpy's signal
-handlers are not installed, so Ctrl-C is a ``KeyboardInterrupt`` the commands turn into a
-clean exit, and so is SIGTERM. The node has no parameter services, no type-description service and no rosout
-publisher, so it adds nothing to the graph but its own endpoints.
+handlers are not installed, so Ctrl-C (and SIGTERM) is a ``KeyboardInterrupt`` the commands
+turn into a clean exit. The node has no parameter services, no type-description service and
+no rosout publisher, so it adds nothing to the graph but its own endpoints.
 
 QoS options take ros2cli's names and values (``--qos-profile``, ``--qos-reliability``,
 ``--qos-durability``, ``--qos-depth``, ``--qos-history``).
@@ -282,14 +282,14 @@ class CliNode:
     def resolve(self, name: str, what: str = "topic") -> str:
         """The fully qualified name (relative names resolve against ``/``, ``~`` against this
         node); an invalid name is a :class:`RosNameError`."""
-        from rclpy.exceptions import InvalidTopicNameException
+        from rclpy.exceptions import NameValidationException
         from rclpy.expand_topic_name import expand_topic_name
         from rclpy.validate_full_topic_name import validate_full_topic_name
 
         try:
             full: str = expand_topic_name(name, self.node.get_name(), self.node.get_namespace())
             validate_full_topic_name(full, is_service=what == "service")
-        except (ValueError, InvalidTopicNameException) as exc:
+        except (ValueError, NameValidationException) as exc:
             detail = str(exc).splitlines()[0]
             raise RosNameError(f"invalid {what} name {name!r}: {detail}") from None
         return full

@@ -67,7 +67,12 @@ def interface_class(name: str, kind: Kind) -> Any:
         module = importlib.import_module(f"{package}.{kind}")
     except ModuleNotFoundError as exc:
         missing = exc.name or ""
-        if missing in (package, f"{package}.{kind}"):
+        if missing == f"{package}.{kind}":
+            raise InterfaceTypeError(
+                f"unknown {_KIND_WORD[kind]} type {full!r}: package {package!r} has no "
+                f"{_KIND_WORD[kind]}s"
+            ) from None
+        if missing == package:
             raise InterfaceTypeError(
                 f"unknown {_KIND_WORD[kind]} type {full!r}: no package {package!r} with "
                 f"{_KIND_WORD[kind]}s is installed (is it built, and its environment sourced?)"

@@ -1,10 +1,11 @@
 """``ltsc study``: analyse a user-study data file, or write a template for one.
 
-    ltsc study analyse FILE [--alpha 0.05] [--tlx raw|weighted] [--json OUT]
+    ltsc study analyse FILE [--alpha 0.05] [--tlx raw|weighted] [--json OUT] [--plot OUT.png]
     ltsc study template FILE [--weights none|w|pairs] [--force]
 
 The file format is in :mod:`ltsc_control.study.data`; the test in
-:mod:`ltsc_control.study.analysis`; both are described in docs/study.md.
+:mod:`ltsc_control.study.analysis`; the figure in :mod:`ltsc_control.study.figure`; all are
+described in docs/study.md.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from ltsc_control.study.data import (
     PAIR_COLUMNS,
     REQUIRED_COLUMNS,
     WEIGHT_COLUMNS,
+    StudyData,
     load_study,
 )
 from ltsc_control.study.errors import StudyError
@@ -42,13 +44,16 @@ def analyse(
     alpha: float = 0.05,
     tlx: TlxScore = "raw",
     json_out: str | Path | None = None,
+    plot: str | Path | None = None,
     out: TextIO | None = None,
 ) -> int:
-    """Print both metrics' tests for a study file (and write them as JSON if asked)."""
+    """Print both metrics' tests for a study file (and write them as JSON, and draw Fig. 5,
+    if asked)."""
     out = out or sys.stdout
     try:
         params = SignedRankParams(alpha=alpha)
-        report = analyse_study(load_study(path), tlx=tlx, params=params)
+        data = load_study(path)
+        report = analyse_study(data, tlx=tlx, params=params)
     except (StudyError, ParameterError) as exc:
         raise CliError(str(exc)) from exc
     out.write(format_report(report))
@@ -58,7 +63,22 @@ def analyse(
         except OSError as exc:
             raise CliError(f"{json_out}: cannot write: {exc.strerror or exc}") from exc
         out.write(f"\nwritten: {json_out}\n")
+    if plot is not None:
+        write_plot(data, report, plot, out=out)
     return 0
+
+
+def write_plot(data: StudyData, report: StudyReport, path: str | Path, *, out: TextIO) -> None:
+    """``--plot``: the paper's Fig. 5 as a PNG (matplotlib is imported only here)."""
+    from ltsc_control.study.figure import NO_TLX_NOTE, Figure5Data, write_figure5
+
+    figure = Figure5Data.from_study(data, report)
+    try:
+        written = write_figure5(figure, path)
+    except StudyError as exc:
+        raise CliError(str(exc)) from exc
+    panels = "duration and task load" if figure.has_tlx else f"duration only: {NO_TLX_NOTE}"
+    out.write(f"\nfigure (Fig. 5, {panels}): {written}\n")
 
 
 def format_report(report: StudyReport) -> str:
