@@ -56,7 +56,7 @@ QOS_DURABILITY: tuple[str, ...] = (
 QOS_HISTORY: tuple[str, ...] = ("system_default", "keep_last", "keep_all", "unknown")
 
 DEFAULT_SPIN_TIME = 3.0
-"""s: how long ``list`` waits for discovery (``info`` and ``service type`` stop as soon as the
+"""s: how long ``list`` and ``info`` wait for discovery (``service type`` stops as soon as the
 name is found). ros2cli's direct node waits 0.5 s and usually has its daemon, which knows the
 graph already; there is no daemon here, and a new process discovered a running graph after
 0-2.7 s on the 2-core machine (Fast DDS, a participant found at the next announcement of the

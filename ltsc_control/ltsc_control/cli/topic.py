@@ -232,13 +232,11 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
     with CliNode() as cli:
         name = cli.resolve(args.topic_name)
-        topics: dict[str, list[str]] = {}
-
-        def known() -> bool:
-            topics.update(cli.topics(include_hidden=True))
-            return name in topics
-
-        if not cli.spin_until(known, args.spin_time):
+        # The whole window, even once the topic is known: its other endpoints may belong to
+        # participants discovered later (a subscriber seen before the publisher).
+        cli.discover(args.spin_time)
+        topics = dict(cli.topics(include_hidden=True))
+        if name not in topics:
             similar = similar_names(name, list(topics))
             hint = f" (did you mean {', '.join(similar[:3])}?)" if similar else ""
             raise GraphError(f"unknown topic {name!r}{hint}")

@@ -263,6 +263,7 @@ def write_figure5(data: Figure5Data, path: str | os.PathLike[str]) -> Path:
     try:
         with os.fdopen(handle, "wb") as stream:
             figure.savefig(stream, format="png", dpi=DPI)
+        os.chmod(temporary, _file_mode(target))  # mkstemp's 0600 is not what a user expects
         os.replace(temporary, target)
     except OSError as exc:
         with contextlib.suppress(OSError):
@@ -273,6 +274,16 @@ def write_figure5(data: Figure5Data, path: str | os.PathLike[str]) -> Path:
             os.unlink(temporary)
         raise
     return target
+
+
+def _file_mode(target: Path) -> int:
+    """The mode of the file replaced, or that of a new file under the current umask."""
+    try:
+        return target.stat().st_mode & 0o777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def figure_size_px(data: Figure5Data) -> tuple[int, int]:
