@@ -212,14 +212,14 @@ def test_echo_of_a_name_without_its_namespace_says_where_the_topic_is(
     stream = _Publishing(ros_graph, String, f"{ns}/cli/named", String(data="x"), 10)
     try:
         wait_until(lambda: ros_graph.client.publishers_of(f"{ns}/cli/named") > 0, 10, "publisher")
-        done = _ltsc(ros_graph, "topic", "echo", "cli/named", "--once", "--timeout", "4")
+        done = _ltsc(ros_graph, "topic", "echo", "cli/named", "--once", "--timeout", "8")
     finally:
         stream.close()
     assert done.returncode == 2
     lines = done.stderr.splitlines()
     assert f"the graph has {ns}/cli/named (ltsc launch puts its graph under /ltsc)" in lines[0]
     assert lines[-1] == (
-        "ltsc topic echo: error: topic /cli/named did not appear in the graph within 4 s, so "
+        "ltsc topic echo: error: topic /cli/named did not appear in the graph within 8 s, so "
         "its type is unknown (give the TYPE argument to subscribe before it is published)"
     )
 

@@ -110,6 +110,8 @@ def test_four_panels_dashed_lines_per_participant_and_the_stars() -> None:
         assert texts == ["*"]
         assert f"W = {result.w_plus:g}" in axes.get_title()
         assert f"exact p = {result.p:.3f}" in axes.get_title()
+    tiny = dataclasses.replace(data, duration=dataclasses.replace(data.duration, exact_p=2e-5))
+    assert "exact p < 0.001," in build_figure5(tiny).axes[2].get_title()
     # At alpha = 0.02 the duration (p = 0.031) is not significant, the task load (0.016) is.
     strict = build_figure5(_example(alpha=0.02))
     assert [t.get_text() for t in strict.axes[2].texts] == ["n.s."]

@@ -63,8 +63,9 @@ graph already; there is no daemon here, and a new process discovered a running g
 other side), so the default is 3 s (``--spin-time`` sets it)."""
 
 HINT_AFTER = 1.0
-"""s: a command waiting for a name that is not in the graph names the similar names the graph
-has (e.g. the same under ``/ltsc``) after this long, once, and goes on waiting."""
+"""s: a command waiting for a name that is not in the graph looks for similar names (e.g. the
+same under ``/ltsc``) after this long and then as often until it finds some, says so once,
+and goes on waiting."""
 
 
 def positive_float(text: str) -> float:
@@ -312,9 +313,9 @@ class CliNode:
         ]
         return sorted(found)
 
-    def say_waiting(self, name: str, what: str, *, kind: str = "topic") -> None:
+    def say_waiting(self, name: str, what: str, *, kind: str = "topic") -> bool:
         """If the graph has names that end like ``name`` (the usual mistake: a name without
-        its ``/ltsc`` namespace), one line on stderr saying so."""
+        its ``/ltsc`` namespace), one line on stderr saying so; whether it said it."""
         known = [n for n, _ in (self.services() if kind == "service" else self.topics())]
         similar = similar_names(name, known)
         if similar:
@@ -324,6 +325,7 @@ class CliNode:
                 file=sys.stderr,
                 flush=True,
             )
+        return bool(similar)
 
     def discover(self, seconds: float) -> None:
         """Let discovery run for ``seconds`` (the ``--spin-time`` of a graph look-up)."""
@@ -336,20 +338,22 @@ class CliNode:
         done: Callable[[], bool],
         timeout: float | None,
         *,
-        on_slow: Callable[[], None] | None = None,
+        on_slow: Callable[[], bool] | None = None,
     ) -> bool:
         """Spin callbacks until ``done()`` holds (True) or ``timeout`` s pass (False; None
-        waits for ever). ``on_slow`` is called once if it takes longer than HINT_AFTER."""
+        waits for ever). ``on_slow`` is called after HINT_AFTER and then every HINT_AFTER
+        until it returns True (it has said what it had to say: discovery may show the
+        names it looks for only later)."""
         start = time.monotonic()
-        hinted = on_slow is None
+        next_hint = None if on_slow is None else start + HINT_AFTER
         while not done():
-            elapsed = time.monotonic() - start
+            now = time.monotonic()
+            elapsed = now - start
             if timeout is not None and elapsed >= timeout:
                 return False
-            if not hinted and elapsed >= HINT_AFTER:
-                hinted = True
+            if next_hint is not None and now >= next_hint:
                 assert on_slow is not None
-                on_slow()
+                next_hint = None if on_slow() else now + HINT_AFTER
             step = 0.05 if timeout is None else max(0.0, min(0.05, timeout - elapsed))
             self.executor.spin_once(timeout_sec=step)
         return True

@@ -239,7 +239,7 @@ def _difference_panel(
         va="bottom",
         fontsize=18 if result.rejected else 11,
     )
-    p_text = f"{result.decided_by} p = {result.p:.3f}"
+    p_text = f"{result.decided_by} p " + ("< 0.001" if result.p < 0.001 else f"= {result.p:.3f}")
     axes.set_title(
         f"N − L: W = {result.w_plus:g}, {p_text}, r = {result.r:.2f} (α = {result.alpha:g})",
         fontsize="small",
