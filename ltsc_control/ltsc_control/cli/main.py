@@ -8,8 +8,10 @@
     ltsc bag info DIR
     ltsc demo [--duration S] [--no-gui] [--namespace NS]
     ltsc params dump [NODE…] [--markdown]
-    ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT]
+    ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT] [--plot OUT.png]
     ltsc study template FILE [--weights none|w|pairs] [--force]
+    ltsc topic list|info|pub|echo|hz …      (ros2 topic's syntax, see cli/topic.py)
+    ltsc service list|type|call …           (ros2 service's syntax, see cli/service.py)
 
 Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
 uses to start every node) costs no more than the node itself.
@@ -23,6 +25,9 @@ import sys
 from collections.abc import Sequence
 
 from ltsc_control.cli.errors import CliError
+from ltsc_control.cli.ros_errors import RosToolError
+from ltsc_control.cli.service import add_service_command
+from ltsc_control.cli.topic import add_topic_command
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -99,7 +104,7 @@ def _cmd_params_dump(args: argparse.Namespace) -> int:
 def _cmd_study_analyse(args: argparse.Namespace) -> int:
     from ltsc_control.cli.study import analyse
 
-    return analyse(args.file, alpha=args.alpha, tlx=args.tlx, json_out=args.json)
+    return analyse(args.file, alpha=args.alpha, tlx=args.tlx, json_out=args.json, plot=args.plot)
 
 
 def _cmd_study_template(args: argparse.Namespace) -> int:
@@ -253,6 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="NASA-TLX score: raw mean or weighted by the pairwise comparisons (default raw)",
     )
     sanalyse.add_argument("--json", metavar="OUT", help="also write the results as JSON")
+    sanalyse.add_argument(
+        "--plot", metavar="OUT.png", help="also draw the paper's Fig. 5 as a PNG (matplotlib)"
+    )
     sanalyse.set_defaults(handler=_cmd_study_analyse)
     stemplate = study_commands.add_parser(
         "template", help="write a study CSV with the header and commented-out example rows"
@@ -266,6 +274,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     stemplate.add_argument("--force", action="store_true", help="overwrite an existing file")
     stemplate.set_defaults(handler=_cmd_study_template)
+
+    add_topic_command(commands)
+    add_service_command(commands)
     return parser
 
 
@@ -277,8 +288,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. head: not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
         return 0
-    except CliError as exc:
-        subcommand = getattr(args, "bag_command", None) or getattr(args, "study_command", None)
+    except (CliError, RosToolError) as exc:
+        subcommand = next(
+            (
+                getattr(args, verb)
+                for verb in ("bag_command", "study_command", "topic_command", "service_command")
+                if getattr(args, verb, None)
+            ),
+            None,
+        )
         name = " ".join(part for part in (args.command, subcommand) if part)
         print(f"ltsc {name}: error: {exc}", file=sys.stderr)
         return 2
