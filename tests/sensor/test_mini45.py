@@ -150,3 +150,77 @@ def test_bad_inputs_raise() -> None:
         sensor.measure(np.zeros(6), 0.5)
     with pytest.raises(NonFiniteInputError):
         sensor.measure(np.zeros(6), float("inf"))
+
+
+@pytest.mark.parametrize("calibration", sorted(CALIBRATIONS))
+@pytest.mark.parametrize("figures", ["published", "larger"])
+def test_the_measured_sigma_of_the_quantised_output_is_the_configured_one(
+    calibration: str, figures: str
+) -> None:
+    """σ over many samples at constant loads spread over one resolution step (drift off)."""
+    values: dict[str, object] = {"calibration": calibration, **NO_DRIFT}
+    if figures == "larger":
+        values.update(force_noise_std=[0.1, 0.07, 0.2], torque_noise_std=[0.004, 0.002, 0.001])
+    sensor = model(seed=11, **values)
+    configured = sensor.params.noise_std
+    resolution = CALIBRATIONS[calibration].resolutions
+    # where the load falls on the grid, finely: at SI-580-20 (Δ = 0.25 N, σ_g = 0.0028 N)
+    # only loads within ~0.01 N of half a step show any spread
+    offsets = (np.arange(400) + 0.5) / 400
+    variances = []
+    for j, offset in enumerate(offsets):
+        load = (np.array([3.0, -2.0, 7.0, 0.1, -0.2, 0.05]) // resolution + offset) * resolution
+        times = (j * 200 + np.arange(200)) / 1000.0
+        samples, saturated = sensor.measure_block(np.tile(load, (200, 1)), times)
+        assert not saturated.any()
+        variances.append(samples.var(axis=0))
+    measured = np.sqrt(np.mean(variances, axis=0))  # 80 000 samples a channel
+    np.testing.assert_allclose(measured, configured, rtol=0.03)
+    unquantised = model(seed=11, quantize=False, **values)
+    np.testing.assert_array_equal(unquantised.generator_noise_std(), configured)
+    assert np.all(sensor.generator_noise_std() < configured)  # the rounding adds the rest
+
+
+def test_without_the_correction_the_rounding_would_inflate_sigma() -> None:
+    """The finding: σ = 0.02 N added before rounding to 1/16 N measures ~0.027 N on average
+    (0.031 N half-way between two steps); the model now adds σ_g ≈ 0.0113 N instead."""
+    from ltsc_ftsensor_sim.sensor.mini45 import generator_noise_std, quantised_variance
+
+    assert np.sqrt(quantised_variance(0.02, 1 / 16)) == pytest.approx(0.0269, abs=5e-4)
+    assert generator_noise_std(0.02, 1 / 16) == pytest.approx(0.01134, abs=1e-4)
+    assert np.sqrt(quantised_variance(generator_noise_std(0.02, 1 / 16), 1 / 16)) == (
+        pytest.approx(0.02, rel=1e-9)
+    )
+    assert generator_noise_std(0.0, 1 / 16) == 0.0
+    # a brute-force average over offsets agrees with the series
+    rng = np.random.default_rng(1)
+    step = 1 / 16
+    offsets = (np.arange(100) + 0.5) / 100 * step
+    noise = 0.013 * rng.standard_normal((100, 4000))
+    brute = np.mean(np.var(np.round((offsets[:, None] + noise) / step) * step, axis=1))
+    assert np.sqrt(brute) == pytest.approx(np.sqrt(quantised_variance(0.013, step)), rel=0.01)
+
+
+def test_a_block_of_samples_is_the_same_as_one_call_per_sample() -> None:
+    rng = np.random.default_rng(5)
+    applied = rng.normal(0.0, 20.0, (300, 6)) * [1, 1, 1, 0.05, 0.05, 0.05]
+    applied[17] = [200.0, 0, 0, 0, 0, 0]  # saturates
+    times = np.cumsum(rng.choice([0.0, 0.001, 0.0013, 0.5], size=300))  # repeats and jumps
+    one_by_one = model(seed=9)
+    expected = [one_by_one.measure(w, float(t)) for w, t in zip(applied, times, strict=True)]
+    blocks = model(seed=9)
+    got, flags = [], []
+    for chunk in np.array_split(np.arange(300), [1, 10, 11, 150, 299]):
+        samples, saturated = blocks.measure_block(applied[chunk], times[chunk])
+        got.append(samples)
+        flags.append(saturated)
+    np.testing.assert_array_equal(np.concatenate(got), np.array([e[0] for e in expected]))
+    np.testing.assert_array_equal(np.concatenate(flags), [e[1] for e in expected])
+    assert np.concatenate(flags)[17]
+    np.testing.assert_array_equal(blocks.bias, one_by_one.bias)
+    with pytest.raises(ParameterError, match="backwards"):
+        blocks.measure_block(np.zeros((2, 6)), [times[-1] + 1.0, times[-1]])
+    with pytest.raises(ParameterError, match="shapes"):
+        blocks.measure_block(np.zeros((2, 5)), [0.0, 1.0])
+    with pytest.raises(NonFiniteInputError):
+        blocks.measure_block(np.full((1, 6), np.nan), [1e6])

@@ -8,7 +8,22 @@ Fy), 0.05 N (Fz), 0.5 mN·m (torques) and a zero drift of 0.1–0.36 N over ten 
 an official figure). The Net F/T streams up to 7 kHz.
 
 One sample: ``applied + bias(t) + noise``, saturated (clipped to the range, flagged) and
-quantised to the resolution. The bias is an Ornstein–Uhlenbeck process started at zero (a
+quantised to the resolution.
+
+The noise figures are what the sensor's *output* shows: ``force_noise_std`` and
+``torque_noise_std`` are the standard deviations measured in the (quantised) samples, as
+users measure them. Rounding to the resolution Δ adds spread of its own (for SI-145-5 Fx,
+Δ = 1/16 N against σ = 0.02 N, a model adding σ before rounding measured 0.021–0.031 N), so
+with ``quantize`` on the Gaussian added before rounding has the smaller σ_g for which the
+quantised output's variance, averaged over where the load falls on the resolution grid,
+is σ²: ``E_u[Var(Q(u + n))] = σ_g² + Δ²/12 − Σ_k Δ²/(2π²k²) exp(−4π²k²σ_g²/Δ²)``
+(:func:`quantised_variance`; the sum is the variance of the rounding's mean bias, the
+Fourier series of the sawtooth), solved once per channel (:func:`generator_noise_std`).
+Defaults: σ_g = 0.0113 N (Fx, Fy), 0.0466 N (Fz), 0.332 mN·m (torques). At one fixed load
+the σ still depends on where it falls on the grid (a quantised sensor cannot do otherwise:
+half-way between two steps the output flips between them, σ ≥ Δ/2): for Fx from ≈ 0.011 N
+on a grid point to ≈ 0.031 N half-way; the zero drift moves the load across the grid
+within a minute or so. The bias is an Ornstein–Uhlenbeck process started at zero (a
 tare at t = 0), whose standard deviation after 600 s is ``force_drift_10min`` /
 ``torque_drift_10min``; it is advanced exactly for any time step, so irregular sample times
 are fine. Wrenches are ``[f (3) N, tau (3) N·m]`` in the sensor (handle) frame. A model
@@ -22,12 +37,40 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from ltsc_control.core.cycle_kernel import compiled
 from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 from ltsc_control.core.params import param, validate_fields
+from scipy.optimize import brentq
 
 FloatArray = npt.NDArray[np.float64]
 
 DRIFT_REFERENCE_TIME = 600.0  # s: drift figures are "over ten minutes"
+_BIAS_SERIES_TERMS = 4000  # terms of the rounding-bias series (error < 1e-4 Δ² at σ_g = 0)
+
+
+def quantised_variance(generator_std: float, resolution: float) -> float:
+    """Variance of ``round((u + n)/Δ)·Δ`` over the noise n ~ N(0, σ_g²), averaged over the
+    load's offset u uniform on the grid (units²); σ_g = ``generator_std``, Δ = ``resolution``.
+    """
+    k = np.arange(1, _BIAS_SERIES_TERMS + 1, dtype=np.float64)
+    d2 = resolution * resolution
+    bias_variance = np.sum(
+        d2 / (2.0 * math.pi**2 * k * k) * np.exp(-4.0 * math.pi**2 * k * k * generator_std**2 / d2)
+    )
+    return float(generator_std**2 + d2 / 12.0 - bias_variance)
+
+
+def generator_noise_std(measured_std: float, resolution: float) -> float:
+    """σ_g of the Gaussian added before rounding to ``resolution`` such that the quantised
+    output's standard deviation is ``measured_std`` (see :func:`quantised_variance`)."""
+    if measured_std <= 0.0:
+        return 0.0
+    target = measured_std * measured_std
+
+    def excess(sigma: float) -> float:
+        return quantised_variance(sigma, resolution) - target
+
+    return float(brentq(excess, 0.0, measured_std + resolution, xtol=1e-12 * resolution))
 
 
 @dataclass(frozen=True)
@@ -79,14 +122,17 @@ class Mini45Params:
     force_noise_std: tuple[float, ...] = param(
         (0.02, 0.02, 0.05),
         unit="N",
-        description="white noise standard deviation per sample of Fx, Fy, Fz",
+        description="white noise standard deviation per sample of Fx, Fy, Fz as measured "
+        "in the output (with quantize: after rounding, averaged over the load's place on "
+        "the resolution grid)",
         minimum=0.0,
         length=3,
     )
     torque_noise_std: tuple[float, ...] = param(
         (0.0005, 0.0005, 0.0005),
         unit="N·m",
-        description="white noise standard deviation per sample of Tx, Ty, Tz",
+        description="white noise standard deviation per sample of Tx, Ty, Tz as measured "
+        "in the output (as force_noise_std)",
         minimum=0.0,
         length=3,
     )
@@ -134,7 +180,7 @@ class Mini45Params:
 
     @property
     def noise_std(self) -> FloatArray:
-        """Per-channel noise standard deviation (6,), N and N·m."""
+        """Per-channel noise standard deviation (6,) measured in the output, N and N·m."""
         return np.array([*self.force_noise_std, *self.torque_noise_std], dtype=np.float64)
 
 
@@ -152,13 +198,26 @@ class Mini45Model:
         calibration = self.params.calibration_data
         self._ranges = calibration.ranges
         self._resolutions = calibration.resolutions
-        self._noise_std = self.params.noise_std
+        self._noise_std = self.generator_noise_std()
         tau = self.params.drift_time_constant
         # OU stationary std such that std(bias(600 s)) = drift_10min when bias(0) = 0
         growth = math.sqrt(1.0 - math.exp(-2.0 * DRIFT_REFERENCE_TIME / tau))
         drift = [self.params.force_drift_10min] * 3 + [self.params.torque_drift_10min] * 3
         self._stationary_std = np.array(drift) / growth
         self.reset()
+
+    def generator_noise_std(self) -> FloatArray:
+        """σ_g (6,) of the Gaussian added before rounding, N and N·m: the configured
+        (measured) σ without ``quantize``, else :func:`generator_noise_std` per channel."""
+        measured = self.params.noise_std
+        if not self.params.quantize:
+            return measured
+        return np.array(
+            [
+                generator_noise_std(float(s), float(d))
+                for s, d in zip(measured, self._resolutions, strict=True)
+            ]
+        )
 
     def reset(self) -> None:
         """Restart the noise and drift generator from the seed, with zero bias (a tare)."""
@@ -199,19 +258,128 @@ class Mini45Model:
             raise NonFiniteInputError(f"applied_wrench: must be finite, got {applied.tolist()}")
         if not math.isfinite(t):
             raise NonFiniteInputError(f"t: must be finite, got {t!r}")
+        dt = 0.0
         if self._t is not None:
             dt = t - self._t
             if dt < 0.0:
                 raise ParameterError(f"t: time went backwards ({t} s < {self._t} s); reset() first")
-            if dt > 0.0:
-                a = math.exp(-dt / self.params.drift_time_constant)  # exact OU step
-                noise = self._rng.standard_normal(6)
-                self._bias = a * self._bias + self._stationary_std * math.sqrt(1.0 - a * a) * noise
+        samples, saturated = self._samples(applied.reshape(1, 6), np.array([dt]))
         self._t = t
-        sample = applied + (self._bias - self._offset)
-        sample += self._noise_std * self._rng.standard_normal(6)
-        saturated = bool(np.any(np.abs(sample) > self._ranges))
-        np.clip(sample, -self._ranges, self._ranges, out=sample)
-        if self.params.quantize:
-            sample = np.round(sample / self._resolutions) * self._resolutions
-        return sample, saturated
+        return samples[0], bool(saturated[0])
+
+    def measure_block(
+        self, applied_wrenches: npt.ArrayLike, times: npt.ArrayLike
+    ) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+        """:meth:`measure` for k samples at once: the same samples, bit for bit, as k calls.
+
+        applied_wrenches: (k, 6) ``[f N, tau N·m]``; times: (k,) s, non-decreasing (and not
+        before the previous sample). Returns the measured wrenches (k, 6) and the per-sample
+        saturation flags (k,). For an offline loop: one random draw and one compiled pass for
+        the block.
+        """
+        applied = np.asarray(applied_wrenches, dtype=np.float64)
+        stamps = np.asarray(times, dtype=np.float64)
+        if applied.ndim != 2 or applied.shape[1] != 6 or stamps.shape != (applied.shape[0],):
+            raise ParameterError(
+                f"applied_wrenches, times: expected shapes (k, 6) and (k,), got "
+                f"{applied.shape} and {stamps.shape}"
+            )
+        if not (np.isfinite(applied).all() and np.isfinite(stamps).all()):
+            raise NonFiniteInputError("applied_wrenches, times: must be finite")
+        k = stamps.size
+        if k == 0:
+            return np.zeros((0, 6)), np.zeros(0, dtype=bool)
+        steps = np.empty(k)
+        steps[0] = 0.0 if self._t is None else stamps[0] - self._t
+        steps[1:] = stamps[1:] - stamps[:-1]
+        if (steps < 0.0).any():
+            first = int(np.argmax(steps < 0.0))
+            raise ParameterError(
+                f"times: time went backwards at sample {first} ({stamps[first]} s); reset() first"
+            )
+        samples, saturated = self._samples(applied, steps)
+        self._t = float(stamps[-1])
+        return samples, saturated
+
+    def _samples(
+        self, applied: FloatArray, steps: FloatArray
+    ) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+        """k samples; steps (k,): time since the previous sample (0: no drift step).
+
+        Draws, per sample, 6 normals for the drift (only when time advanced) then 6 for the
+        noise, from one call to the generator (the same stream as one call per sample).
+        """
+        k = steps.size
+        drifts = steps > 0.0
+        if drifts.all():  # the usual case
+            draws = self._rng.standard_normal((k, 12))
+            drift_z, noise_z = draws[:, :6], draws[:, 6:]
+        else:
+            counts = np.where(drifts, 12, 6)
+            flat = self._rng.standard_normal(int(counts.sum()))
+            ends = np.cumsum(counts)
+            noise_z = flat[(ends - 6)[:, None] + np.arange(6)]  # the last 6 of each sample
+            drift_z = np.zeros((k, 6))
+            drift_z[drifts] = flat[(ends - 12)[drifts][:, None] + np.arange(6)]
+        samples = np.empty((k, 6))
+        saturated = np.empty(k, dtype=np.bool_)
+        _measure(
+            applied,
+            steps,
+            drift_z,
+            noise_z,
+            self._bias,
+            self._offset,
+            self._stationary_std,
+            self.params.drift_time_constant,
+            self._noise_std,
+            self._ranges,
+            self._resolutions,
+            self.params.quantize,
+            samples,
+            saturated,
+        )
+        return samples, saturated
+
+
+@compiled
+def _measure(
+    applied: FloatArray,
+    steps: FloatArray,
+    drift_normals: FloatArray,
+    noise_normals: FloatArray,
+    bias: FloatArray,
+    offset: FloatArray,
+    stationary_std: FloatArray,
+    time_constant: float,
+    noise_std: FloatArray,
+    ranges: FloatArray,
+    resolutions: FloatArray,
+    quantize: bool,
+    out: FloatArray,
+    saturated: npt.NDArray[np.bool_],
+) -> None:
+    """k samples, in order (one compiled kernel for measure and measure_block, so both give
+    the same bits). Per sample i: the Ornstein–Uhlenbeck zero drift steps exactly,
+    bias ← a bias + σ_stat √(1 − a²) z with a = exp(−dt_i / τ) (no step when dt_i = 0), updated
+    in place; then applied + (bias − offset) + σ_g n, clipped to ±range (``saturated[i]`` if
+    any channel was beyond it) and, with ``quantize``, rounded to the resolution."""
+    k, channels = applied.shape
+    for i in range(k):
+        dt = steps[i]
+        if dt > 0.0:
+            a = math.exp(-dt / time_constant)
+            spread = math.sqrt(1.0 - a * a)
+            for ch in range(channels):
+                bias[ch] = a * bias[ch] + stationary_std[ch] * spread * drift_normals[i, ch]
+        beyond = False
+        for ch in range(channels):
+            value = applied[i, ch] + (bias[ch] - offset[ch]) + noise_std[ch] * noise_normals[i, ch]
+            if value > ranges[ch]:
+                value, beyond = ranges[ch], True
+            elif value < -ranges[ch]:
+                value, beyond = -ranges[ch], True
+            if quantize:
+                value = np.rint(value / resolutions[ch]) * resolutions[ch]
+            out[i, ch] = value
+        saturated[i] = beyond
