@@ -151,10 +151,10 @@ def test_example_study_reproduces_the_papers_figures() -> None:
     assert report.excluded == ()
     assert report.duration.w_plus == 20
     assert report.duration.exact_p == pytest.approx(2 / 64)
-    assert report.workload.w_plus == 21
+    assert report.workload is not None and report.workload.w_plus == 21
     assert report.workload.exact_p == pytest.approx(1 / 64)
     weighted = analyse_study(load_study(EXAMPLE), tlx="weighted")
-    assert weighted.workload.w_plus == 21
+    assert weighted.workload is not None and weighted.workload.w_plus == 21
     assert weighted.values["s01"]["tlx"][0] == pytest.approx(
         (4 * 60 + 2 * 45 + 3 * 50 + 1 * 40 + 5 * 65 + 0 * 45) / 15
     )
@@ -198,3 +198,28 @@ def test_no_complete_participant_is_an_error() -> None:
     data = parse_study(_rows("a,1,N,200,50,50,50,50,50,50"))
     with pytest.raises(StudyAnalysisError, match="no participant has both an N and an L row"):
         analyse_study(data)
+
+
+def test_a_file_without_ratings_is_analysed_on_durations_only() -> None:
+    header = (
+        "participant,group,task,duration_s,"
+        + ",".join(
+            f"tlx_{s}"
+            for s in ("mental", "physical", "temporal", "performance", "effort", "frustration")
+        )
+        + ",completed"
+    )
+    rows = [header]
+    for i, (naive, learned) in enumerate([(20.0, 14.0), (25.0, 15.5), (180.0, 16.0)]):
+        group = 1 + i % 2
+        rows += [
+            f"s{i},{group},P,30,,,,,,,",
+            f"s{i},{group},N,{naive},,,,,,,{'no' if naive == 180.0 else 'yes'}",
+            f"s{i},{group},L,{learned},,,,,,,",
+        ]
+    report = analyse_study(parse_study([r + "\n" for r in rows], source="sim.csv"))
+    assert report.workload is None
+    assert report.duration.n == 3 and report.duration.w_plus == 6
+    assert any("no NASA-TLX ratings in the file" in note for note in report.notes)
+    assert any("s2" in note and "did not complete" in note for note in report.notes)
+    assert report.as_dict()["tlx_score"] is None

@@ -39,7 +39,7 @@ def test_rows_comments_and_blank_lines() -> None:
     assert [row.task for row in data.rows] == ["N", "L"]  # task case-insensitive
     first = data.rows[0]
     assert (first.participant, first.group, first.duration_s, first.line) == ("p1", 1, 251.5, 5)
-    assert first.ratings.raw() == pytest.approx(305 / 6)
+    assert first.ratings is not None and first.ratings.raw() == pytest.approx(305 / 6)
     assert first.weights is None
     assert data.participants() == ["p1"]
 
@@ -121,3 +121,29 @@ def test_unreadable_files(tmp_path: Path) -> None:
     bom = tmp_path / "bom.csv"  # Excel writes a byte-order mark
     bom.write_text("\ufeff" + HEADER + "\n" + GOOD + "\n", encoding="utf-8")
     assert load_study(bom).rows[0].participant == "p1"
+
+
+def test_empty_ratings_and_the_completed_column() -> None:
+    data = parse(
+        HEADER + ",completed",
+        "s01,1,P,30.5,,,,,,,yes",
+        "s01,1,N,180,,,,,,,no",
+        "s01,1,L,20.25,,,,,,,",
+        GOOD + ",yes",
+    )
+    assert [row.ratings is None for row in data.rows] == [True, True, True, False]
+    assert [row.completed for row in data.rows] == [True, False, True, True]
+    without_column = parse(HEADER, "s01,1,N,12.0,,,,,,")
+    assert without_column.rows[0].completed and without_column.rows[0].ratings is None
+
+
+@pytest.mark.parametrize(
+    ("row", "message"),
+    [
+        ("s01,1,N,12.0,50,,,,,,", "column 'tlx_physical': empty while other ratings are filled"),
+        ("s01,1,N,12.0,,,,,,,maybe", "column 'completed': must be yes, no or empty"),
+    ],
+)
+def test_partial_ratings_and_bad_completed_values_are_errors(row: str, message: str) -> None:
+    with pytest.raises(StudyDataError, match=message):
+        parse(HEADER + ",completed", row)

@@ -220,7 +220,7 @@ class StudyReport:
     notes: tuple[str, ...]
     groups: dict[int, int]  # group -> participants used
     duration: SignedRankResult
-    workload: SignedRankResult
+    workload: SignedRankResult | None  # None: no participant has TLX ratings for N and L
     values: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -235,7 +235,7 @@ class StudyReport:
                 for g, c in self.groups.items()
             },
             "duration": self.duration.as_dict(),
-            "tlx_score": self.workload.as_dict(),
+            "tlx_score": None if self.workload is None else self.workload.as_dict(),
             "values": {
                 p: {k: {"naive": v[0], "learned": v[1]} for k, v in m.items()}
                 for p, m in self.values.items()
@@ -245,6 +245,11 @@ class StudyReport:
 
 def tlx_score(row: StudyRow, tlx: TlxScore) -> float:
     """A row's TLX score, raw or weighted (weighted needs the row's weights)."""
+    if row.ratings is None:
+        raise StudyAnalysisError(
+            f"line {row.line}: participant {row.participant!r} task {row.task} has no "
+            "NASA-TLX ratings"
+        )
     if tlx == "raw":
         return row.ratings.raw()
     if row.weights is None:
@@ -261,7 +266,10 @@ def analyse_study(
     """Pair each participant's N and L rows and test both metrics.
 
     A participant without an N or an L row is excluded and listed with the reason; one
-    without a P row is kept and noted (P is not compared).
+    without a P row is kept and noted (P is not compared). Rows without TLX ratings (all six
+    cells empty) take part in the duration test only, with a note; when no participant has
+    ratings for both N and L the TLX test is not run (``workload`` is None). A task that was
+    not completed (``completed`` = no) keeps its duration, the time limit, with a note.
     """
     if tlx not in ("raw", "weighted"):
         raise StudyAnalysisError(f"tlx must be 'raw' or 'weighted', got {tlx!r}")
@@ -276,8 +284,16 @@ def analyse_study(
     learned_duration: list[float] = []
     naive_tlx: list[float] = []
     learned_tlx: list[float] = []
+    without_tlx: list[str] = []
     values: dict[str, dict[str, tuple[float, float]]] = {}
     for participant, tasks in by_participant.items():
+        for task in ("P", "N", "L"):
+            stopped = tasks.get(task)
+            if stopped is not None and not stopped.completed:
+                notes.append(
+                    f"participant {participant!r} task {task} did not complete: its duration "
+                    f"{stopped.duration_s:g} s is the time limit, a lower bound"
+                )
         missing = [task for task in ("N", "L") if task not in tasks]
         if missing:
             excluded.append((participant, f"no {' and no '.join(missing)} row"))
@@ -289,14 +305,30 @@ def analyse_study(
         groups[naive.group] = groups.get(naive.group, 0) + 1
         naive_duration.append(naive.duration_s)
         learned_duration.append(learned.duration_s)
+        values[participant] = {"duration_s": (naive.duration_s, learned.duration_s)}
+        if naive.ratings is None or learned.ratings is None:
+            without_tlx.append(participant)
+            continue
         naive_tlx.append(tlx_score(naive, tlx))
         learned_tlx.append(tlx_score(learned, tlx))
-        values[participant] = {
-            "duration_s": (naive.duration_s, learned.duration_s),
-            "tlx": (naive_tlx[-1], learned_tlx[-1]),
-        }
+        values[participant]["tlx"] = (naive_tlx[-1], learned_tlx[-1])
     if not used:
         raise StudyAnalysisError(f"{data.source}: no participant has both an N and an L row")
+    workload: SignedRankResult | None = None
+    if naive_tlx:
+        workload = signed_rank_naive_greater(
+            naive_tlx, learned_tlx, metric=f"NASA-TLX ({tlx})", unit="0-100", params=params
+        )
+        if without_tlx:
+            notes.append(
+                "no NASA-TLX ratings for N and L (empty tlx_* cells): "
+                f"{', '.join(without_tlx)}; left out of the NASA-TLX test only"
+            )
+    else:
+        notes.append(
+            "no NASA-TLX ratings in the file (the tlx_* cells are empty): durations only, "
+            "the NASA-TLX test is not run"
+        )
     return StudyReport(
         source=data.source,
         tlx=tlx,
@@ -307,8 +339,6 @@ def analyse_study(
         duration=signed_rank_naive_greater(
             naive_duration, learned_duration, metric="task duration", unit="s", params=params
         ),
-        workload=signed_rank_naive_greater(
-            naive_tlx, learned_tlx, metric=f"NASA-TLX ({tlx})", unit="0-100", params=params
-        ),
+        workload=workload,
         values=values,
     )

@@ -16,7 +16,11 @@ line, wrapped here::
   control) or ``L`` (learned task space control); each at most once per participant.
 - ``duration_s``: task duration in seconds, finite and > 0.
 - ``tlx_<subscale>``: the six NASA-TLX ratings (mental, physical, temporal, performance,
-  effort, frustration), 0–100 in steps of 5.
+  effort, frustration), 0–100 in steps of 5; all six may be left empty (no questionnaire for
+  that task, e.g. a simulated participant): the row then has no TLX score.
+- Optional ``completed``: ``yes`` (or empty) when the task was completed, ``no`` when it was
+  stopped at a time limit without completing; ``duration_s`` is then that limit (a lower
+  bound of the duration), and the analysis says so.
 - Optional, for the weighted TLX, either six weight columns ``w_<subscale>`` (integers 0–5
   summing to 15) or the 15 pairwise comparisons ``pair_<a>_<b>`` (``a`` before ``b`` in the
   order above, e.g. ``pair_mental_physical``), each holding the name of the subscale chosen.
@@ -46,6 +50,8 @@ TASKS: tuple[str, ...] = ("P", "N", "L")
 GROUP_ORDERS: dict[int, str] = {1: "P-N-L", 2: "P-L-N"}
 
 BASE_COLUMNS: tuple[str, ...] = ("participant", "group", "task", "duration_s")
+COMPLETED_COLUMN = "completed"
+COMPLETED_VALUES: dict[str, bool] = {"": True, "yes": True, "no": False}
 RATING_COLUMNS: tuple[str, ...] = tuple(f"tlx_{name}" for name in SUBSCALES)
 WEIGHT_COLUMNS: tuple[str, ...] = tuple(f"w_{name}" for name in SUBSCALES)
 PAIR_COLUMNS: tuple[str, ...] = tuple(f"pair_{a}_{b}" for a, b in PAIRS)
@@ -60,9 +66,10 @@ class StudyRow:
     group: int
     task: str
     duration_s: float
-    ratings: TlxRatings
+    ratings: TlxRatings | None  # None: the six tlx_* cells were empty
     weights: TlxWeights | None
     line: int  # line number in the file, for messages
+    completed: bool = True  # False: stopped at a time limit; duration_s is that limit
 
 
 @dataclass(frozen=True)
@@ -127,7 +134,7 @@ def _check_header(header: list[str], source: str, line: int) -> list[str]:
     missing = [name for name in REQUIRED_COLUMNS if name not in seen]
     if missing:
         raise StudyDataError(f"{where}: missing column(s): {', '.join(missing)}")
-    known = set(REQUIRED_COLUMNS) | set(WEIGHT_COLUMNS) | set(PAIR_COLUMNS)
+    known = set(REQUIRED_COLUMNS) | set(WEIGHT_COLUMNS) | set(PAIR_COLUMNS) | {COMPLETED_COLUMN}
     unknown = [name for name in header if name not in known]
     if unknown:
         raise StudyDataError(
@@ -168,14 +175,28 @@ def _parse_row(header: Sequence[str], cells: list[str], source: str, line: int) 
     if not duration > 0:
         raise fail("duration_s", f"must be > 0 s, got {values['duration_s']}")
 
-    ratings: dict[str, float] = {}
-    for name, column in zip(SUBSCALES, RATING_COLUMNS, strict=True):
-        rating = _number(values[column], partial(fail, column))
-        try:
-            ratings[name] = check_rating(name, rating)
-        except TlxError as exc:
-            raise fail(column, str(exc).split(": ", 1)[-1]) from exc
-    tlx = TlxRatings.from_mapping(ratings)
+    completed_text = values.get(COMPLETED_COLUMN, "").lower()
+    if completed_text not in COMPLETED_VALUES:
+        raise fail(COMPLETED_COLUMN, f"must be yes, no or empty, got {values[COMPLETED_COLUMN]!r}")
+
+    tlx: TlxRatings | None = None
+    filled_ratings = [column for column in RATING_COLUMNS if values[column]]
+    if filled_ratings and len(filled_ratings) != len(RATING_COLUMNS):
+        empty = [column for column in RATING_COLUMNS if not values[column]]
+        raise fail(
+            empty[0],
+            f"empty while other ratings are filled ({filled_ratings[0]}); fill all "
+            "six or leave all six empty",
+        )
+    if filled_ratings:
+        ratings: dict[str, float] = {}
+        for name, column in zip(SUBSCALES, RATING_COLUMNS, strict=True):
+            rating = _number(values[column], partial(fail, column))
+            try:
+                ratings[name] = check_rating(name, rating)
+            except TlxError as exc:
+                raise fail(column, str(exc).split(": ", 1)[-1]) from exc
+        tlx = TlxRatings.from_mapping(ratings)
 
     weights: TlxWeights | None = None
     columns = [c for c in WEIGHT_COLUMNS + PAIR_COLUMNS if c in values]
@@ -194,6 +215,7 @@ def _parse_row(header: Sequence[str], cells: list[str], source: str, line: int) 
         ratings=tlx,
         weights=weights,
         line=line,
+        completed=COMPLETED_VALUES[completed_text],
     )
 
 
