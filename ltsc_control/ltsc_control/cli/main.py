@@ -10,6 +10,7 @@
     ltsc params dump [NODE…] [--markdown]
     ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT]
     ltsc study template FILE [--weights none|w|pairs] [--force]
+    ltsc study simulate --participants N --seed S --out DIR [--jobs N] [--gradient G]
 
 Sub-commands import what they need when they run, so ``ltsc run`` (which the launcher
 uses to start every node) costs no more than the node itself.
@@ -106,6 +107,34 @@ def _cmd_study_template(args: argparse.Namespace) -> int:
     from ltsc_control.cli.study import template
 
     return template(args.file, weights=args.weights, force=args.force)
+
+
+def _cmd_study_simulate(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.study import simulate
+
+    return simulate(
+        participants=args.participants,
+        seed=args.seed,
+        out_dir=args.out,
+        jobs=args.jobs,
+        gradient=args.gradient,
+        scenario=args.scenario,
+        time_limit=args.time_limit,
+    )
+
+
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+def _seed(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
 
 
 def _alpha(text: str) -> float:
@@ -266,6 +295,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     stemplate.add_argument("--force", action="store_true", help="overwrite an existing file")
     stemplate.set_defaults(handler=_cmd_study_template)
+    ssim = study_commands.add_parser(
+        "simulate",
+        help="the in-silico study: simulated participants do P, N, L offline (docs/study.md)",
+    )
+    ssim.add_argument("--participants", type=_count, required=True, metavar="N")
+    ssim.add_argument("--seed", type=_seed, required=True, metavar="S", help="study seed")
+    ssim.add_argument(
+        "--out", required=True, metavar="DIR", help="writes study.csv, participants.json"
+    )
+    ssim.add_argument(
+        "--jobs", type=_count, default=1, metavar="N", help="parallel processes (same results)"
+    )
+    ssim.add_argument(
+        "--gradient",
+        choices=("normalised", "joint"),
+        default="normalised",
+        help="the learned law's gradient (controller learned_gradient; default normalised)",
+    )
+    ssim.add_argument("--scenario", metavar="FILE", help="scenario YAML (default: paper)")
+    ssim.add_argument("--time-limit", type=_positive, metavar="S", help="per task (default 180 s)")
+    ssim.set_defaults(handler=_cmd_study_simulate)
     return parser
 
 

@@ -2,6 +2,8 @@
 
     ltsc study analyse FILE [--alpha 0.05] [--tlx raw|weighted] [--json OUT]
     ltsc study template FILE [--weights none|w|pairs] [--force]
+    ltsc study simulate --participants N --seed S --out DIR [--jobs N]
+                        [--gradient normalised|joint] [--scenario FILE] [--time-limit S]
 
 The file format is in :mod:`ltsc_control.study.data`; the test in
 :mod:`ltsc_control.study.analysis`; both are described in docs/study.md.
@@ -15,7 +17,7 @@ from pathlib import Path
 from typing import Literal, TextIO
 
 from ltsc_control.cli.errors import CliError
-from ltsc_control.core.errors import ParameterError
+from ltsc_control.core.errors import LtscError, ParameterError
 from ltsc_control.study.analysis import (
     SignedRankParams,
     SignedRankResult,
@@ -34,6 +36,7 @@ from ltsc_control.study.errors import StudyError
 from ltsc_control.study.tlx import PAIRS
 
 WeightColumns = Literal["none", "w", "pairs"]
+PAPER_SCENARIO = ("ltsc_control", "scenarios/paper.yaml")
 
 
 def analyse(
@@ -80,6 +83,9 @@ def format_report(report: StudyReport) -> str:
     )
     for result in (report.duration, report.workload):
         lines.append("")
+        if result is None:
+            lines.append(f"NASA-TLX ({report.tlx}): not analysed, no ratings")
+            continue
         lines += _format_result(result)
     return "\n".join(lines) + "\n"
 
@@ -150,3 +156,48 @@ def template(path: str | Path, *, weights: WeightColumns = "none", force: bool =
         raise CliError(f"{path}: cannot write: {exc.strerror or exc}") from exc
     print(f"written: {path} (header and commented-out example rows)")
     return 0
+
+
+def simulate(
+    *,
+    participants: int,
+    seed: int,
+    out_dir: str | Path,
+    jobs: int = 1,
+    gradient: str = "normalised",
+    scenario: str | Path | None = None,
+    time_limit: float | None = None,
+    out: TextIO | None = None,
+) -> int:
+    """Run the in-silico study (ltsc_ftsensor_sim.operator.study), write DIR/study.csv and
+    DIR/participants.json, print the per-participant table and analyse the durations."""
+    from ltsc_ftsensor_sim.operator import study as in_silico  # lazy: another package
+
+    from ltsc_control.core.params import from_mapping
+    from ltsc_control.resources import resource_path
+
+    out = out or sys.stdout
+    try:
+        scenario_file = Path(scenario) if scenario else resource_path(*PAPER_SCENARIO)
+        loop = from_mapping(
+            in_silico.ClosedLoopParams, {} if time_limit is None else {"time_limit": time_limit}
+        )
+        config = in_silico.StudyConfig(
+            scenario_file=str(scenario_file), learned_gradient=gradient, loop=loop
+        )
+        results = in_silico.simulate_study(config, participants=participants, seed=seed, jobs=jobs)
+    except LtscError as exc:
+        raise CliError(str(exc)) from exc
+    try:
+        csv_path, json_path = in_silico.write_results(
+            results, Path(out_dir), config=config, seed=seed
+        )
+    except OSError as exc:
+        raise CliError(f"{out_dir}: cannot write: {exc.strerror or exc}") from exc
+    out.write(
+        f"in-silico study: {participants} simulated participants, seed {seed}, scenario "
+        f"{scenario_file}, learned gradient {gradient}, time limit {loop.time_limit:g} s\n\n"
+    )
+    out.write(in_silico.format_table(results))
+    out.write(f"\nwritten: {csv_path}\nwritten: {json_path}\n\n")
+    return analyse(csv_path, out=out)
