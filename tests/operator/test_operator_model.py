@@ -33,6 +33,7 @@ QUIET = {
     "force_noise": 0.0,
     "force_noise_fraction": 0.0,
     "overshoot_probability": 0.0,
+    "task_variability": 0.0,
 }
 
 
@@ -119,6 +120,25 @@ def test_a_seed_draws_one_reproducible_participant_within_the_population() -> No
         OperatorParams.from_mapping({"max_force": -1.0})
 
 
+def test_a_person_varies_from_task_to_task_in_the_varying_figures_only() -> None:
+    from ltsc_ftsensor_sim.operator.params import TASK_VARYING
+
+    person_ = DEFAULT_POPULATION.draw(8)
+    rng = np.random.default_rng(1)
+    tasks = [person_.for_task(rng) for _ in range(200)]
+    for info in describe(OperatorParams):
+        values = np.array([getattr(t, info.name) for t in tasks])
+        nominal = getattr(person_, info.name)
+        if info.name not in TASK_VARYING:
+            assert np.all(values == nominal), info.name
+            continue
+        spread = np.std(np.log(values / nominal))
+        assert spread == pytest.approx(person_.task_variability, rel=0.2), info.name
+    assert all(t.null_space_force_fraction <= 1.0 for t in tasks)  # clipped to its bounds
+    steady = dataclasses.replace(person_, task_variability=0.0)
+    assert steady.for_task(rng) == steady
+
+
 def test_the_same_seed_gives_the_same_hand_and_another_seed_another(
     kinematics: RobotKinematics, collision: ArmCollisionModel, scenario: Scenario
 ) -> None:
@@ -149,14 +169,16 @@ def test_the_push_saturates_at_the_persons_force_and_torque(
         scenario.target_position - state.tip_position
     )
     assert forces[-1, :3] @ toward == pytest.approx(18.0, rel=1e-6)  # straight at the target
-    noisy = person(kinematics, collision, max_force=18.0, max_torque=1.2)
+    noisy = person(kinematics, collision, max_force=18.0, max_torque=1.2)  # varies by task
     noisy.begin_task(TaskBrief("N", scenario), 0.0)
+    limit = noisy.task_params.max_force  # this task's push limit
+    assert limit != 18.0 and abs(math.log(limit / 18.0)) < 4 * noisy.params.task_variability
     forces, _ = run(noisy, observations)
     held = np.linalg.norm(forces[1500:, :3], axis=1)  # after the delay and the lag
     p = noisy.params
-    motor = p.force_noise_fraction * 18.0
+    motor = p.force_noise_fraction * limit
     spread = math.sqrt(p.tremor_amplitude**2 + p.force_noise**2 + motor**2)
-    assert abs(held.mean() - 18.0) < 0.5 and held.max() < 18.0 + 6 * spread
+    assert abs(held.mean() - limit) < 0.5 and held.max() < limit + 6 * spread
 
 
 def test_the_tremor_is_in_the_8_to_12_hz_band_at_the_drawn_frequency(
@@ -240,7 +262,7 @@ def test_in_null_space_the_push_is_along_the_elbow_self_motion_which_alone_moves
             t += 0.01
         intent = operator.intent
         assert operator.phase == "reshaping"
-        force = operator.params.null_space_force
+        force = operator.task_params.null_space_force
         assert np.linalg.norm(intent[:3]) == pytest.approx(force)
         _, elbow_now = self_motion_direction(kinematics, controller.q)
         along = abs(intent[:3] @ elbow_now / np.linalg.norm(elbow_now))

@@ -142,7 +142,7 @@ class SimulatedOperator:
         sequence = (
             seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         )
-        tremor_seed, floor_seed, motor_seed, choice_seed = sequence.spawn(4)
+        tremor_seed, floor_seed, motor_seed, choice_seed, task_seed = sequence.spawn(5)
         p = params
         band = (p.tremor_frequency - _TREMOR_HALF_BAND, p.tremor_frequency + _TREMOR_HALF_BAND)
         slow = (0.0, p.noise_bandwidth)
@@ -170,6 +170,8 @@ class SimulatedOperator:
         )
         self._lever = lever
         self._rng = np.random.default_rng(choice_seed)  # lapses, aim errors
+        self._task_rng = np.random.default_rng(task_seed)  # the person's state per task
+        self._task = params
         self._lag = math.exp(-self._dt / p.muscle_time_constant)  # exact first-order step
         self._lag_powers: dict[int, FloatArray] = {}
         self._muscle = np.zeros(6)  # applied wrench without noise, base frame
@@ -200,6 +202,11 @@ class SimulatedOperator:
         return self._phase
 
     @property
+    def task_params(self) -> OperatorParams:
+        """The person in the current task (``params`` with its task-to-task variation)."""
+        return self._task
+
+    @property
     def intent(self) -> FloatArray:
         """The intended wrench [f (N); τ (N·m)], base frame (a copy)."""
         return self._intent.copy()
@@ -215,6 +222,7 @@ class SimulatedOperator:
         """A new task starts at ``t`` (s): forget the last scene, rest the hand."""
         del t  # the person acts on what they see from now on, with their delay
         self._brief = brief
+        self._task = self.params.for_task(self._task_rng)
         self._observations.clear()
         self._pending.clear()
         self._last_press.clear()
@@ -272,7 +280,7 @@ class SimulatedOperator:
 
     def _perceive(self, t: float) -> Observation | None:
         """The newest observation at least ``reaction_delay`` old."""
-        horizon = t - self.params.reaction_delay + 1e-9
+        horizon = t - self._task.reaction_delay + 1e-9
         obs = self._observations
         while len(obs) > 1 and obs[1].stamp <= horizon:
             obs.popleft()
@@ -284,9 +292,9 @@ class SimulatedOperator:
         if any(press.button == button for press in self._pending):
             return
         last = self._last_press.get(button)
-        if last is not None and t - last < self.params.reaction_delay + _PRESS_GUARD:
+        if last is not None and t - last < self._task.reaction_delay + _PRESS_GUARD:
             return  # its effect cannot have been seen yet
-        self._pending.append(ButtonPress(t + self.params.decision_time, button))
+        self._pending.append(ButtonPress(t + self._task.decision_time, button))
 
     def _decide(self, t: float, seen: Observation) -> None:
         brief = self._brief
@@ -300,7 +308,7 @@ class SimulatedOperator:
         recorded = seen.record_count > self._records_at_start
         if seen.mode == Mode.NULL_SPACE:
             clearance = self._collision.clearance(seen.q, brief.scenario.obstacles)
-            if seen.in_collision or clearance < self.params.clearance_margin:
+            if seen.in_collision or clearance < self._task.clearance_margin:
                 self._reshape(seen, clearance)
                 return
             self._intent[:] = 0.0
@@ -335,7 +343,7 @@ class SimulatedOperator:
         self._phase = "done"
 
     def _reach(self, t: float, seen: Observation) -> None:
-        p = self.params
+        p = self._task
         scenario = self._brief.scenario if self._brief is not None else None
         assert scenario is not None
         if self._lapse_until is not None:
@@ -369,7 +377,7 @@ class SimulatedOperator:
             self._arrived = seen.stamp
         watch = self._watch
         watch.append((seen.stamp, clearance))
-        p = self.params
+        p = self._task
         while len(watch) > 1 and watch[1][0] <= seen.stamp - p.watch_time:
             watch.popleft()
         waited = seen.stamp - self._arrived
@@ -384,7 +392,7 @@ class SimulatedOperator:
 
     def _reshape(self, seen: Observation, clearance: float) -> None:
         """Null space: push along the elbow's self-motion, the way the clearance grows."""
-        p = self.params
+        p = self._task
         brief = self._brief
         assert brief is not None
         null_vector, elbow_motion = self_motion_direction(self._kinematics, seen.q)

@@ -23,6 +23,21 @@ from ltsc_control.core.params import param, validate_fields
 
 DistributionKind = Literal["uniform", "normal", "fixed"]
 
+TASK_VARYING: tuple[str, ...] = (
+    "max_force",
+    "max_torque",
+    "position_gain",
+    "orientation_gain",
+    "decision_time",
+    "null_space_force_fraction",
+    "null_space_aim_error_deg",
+    "clearance_margin",
+    "patience",
+    "watch_time",
+    "overshoot_lapse",
+)
+"""The figures of a person that vary from task to task (see ``task_variability``)."""
+
 
 @dataclass(frozen=True)
 class OperatorParams:
@@ -199,8 +214,33 @@ class OperatorParams:
         maximum=5.0,
     )
 
+    task_variability: float = param(
+        0.1,
+        unit="1",
+        description="from one task to the next a person is not the same: the figures in "
+        "TASK_VARYING are scaled per task by exp(v z), z ~ N(0, 1) (v: about their coefficient "
+        "of variation; reaction delay, muscle lag, tremor and noise stay the person's)",
+        minimum=0.0,
+        maximum=0.5,
+    )
+
     def __post_init__(self) -> None:
         validate_fields(self)
+
+    def for_task(self, rng: np.random.Generator) -> OperatorParams:
+        """The person in one task: each TASK_VARYING figure scaled by exp(v z), clipped to
+        its declared bounds (one normal draw per figure, in TASK_VARYING order)."""
+        infos = {info.name: info for info in _params.describe(OperatorParams)}
+        values = _params.to_mapping(self)
+        for name in TASK_VARYING:
+            value = values[name] * math.exp(self.task_variability * float(rng.standard_normal()))
+            info = infos[name]
+            if info.minimum is not None:
+                value = max(value, info.minimum)
+            if info.maximum is not None:
+                value = min(value, info.maximum)
+            values[name] = value
+        return OperatorParams.from_mapping(values)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | None = None) -> OperatorParams:
@@ -286,6 +326,7 @@ def _population() -> dict[str, Distribution]:
         "direction_check_time": Distribution("uniform", 0.5, 1.2),
         "patience": Distribution("uniform", 2.0, 6.0),
         "watch_time": Distribution("uniform", 0.3, 0.8),
+        "task_variability": Distribution("uniform", 0.05, 0.15),
     }
 
 

@@ -21,9 +21,13 @@ is σ²: ``E_u[Var(Q(u + n))] = σ_g² + Δ²/12 − Σ_k Δ²/(2π²k²) exp(�
 Fourier series of the sawtooth), solved once per channel (:func:`generator_noise_std`).
 Defaults: σ_g = 0.0113 N (Fx, Fy), 0.0466 N (Fz), 0.332 mN·m (torques). At one fixed load
 the σ still depends on where it falls on the grid (a quantised sensor cannot do otherwise:
-half-way between two steps the output flips between them, σ ≥ Δ/2): for Fx from ≈ 0.011 N
-on a grid point to ≈ 0.031 N half-way; the zero drift moves the load across the grid
-within a minute or so. The bias is an Ornstein–Uhlenbeck process started at zero (a
+half-way between two steps the output flips between them, σ = Δ/2): for Fx 0.005 N on a
+grid point, 0.017 N a quarter step off, 0.031 N half-way (Fz, whose σ is near Δ, 0.050 N
+everywhere). The zero drift moves the load across the grid: at zero load over ten minutes
+the sample-to-sample σ (std of successive differences / √2) measured 0.020 N (Fx, Fy),
+0.050 N (Fz), 0.5 mN·m.
+
+The bias is an Ornstein–Uhlenbeck process started at zero (a
 tare at t = 0), whose standard deviation after 600 s is ``force_drift_10min`` /
 ``torque_drift_10min``; it is advanced exactly for any time step, so irregular sample times
 are fine. Wrenches are ``[f (3) N, tau (3) N·m]`` in the sensor (handle) frame. A model
