@@ -114,6 +114,14 @@ def test_a_seed_draws_one_reproducible_participant_within_the_population() -> No
     assert 8.0 <= a.tremor_frequency <= 12.0 and a.tremor_amplitude < 1.0
     table = DEFAULT_POPULATION.table()
     assert all(f"`{info.name}`" in table for info in describe(OperatorParams))
+    rng = np.random.default_rng(0)
+    normal = [Distribution("normal", 0.2, 0.05, 0.1, 0.3).draw(rng) for _ in range(4000)]
+    assert min(normal) >= 0.1 and max(normal) <= 0.3
+    assert np.mean(normal) == pytest.approx(0.2, abs=0.005)
+    assert np.std(normal) == pytest.approx(0.05, rel=0.1)
+    assert Distribution("fixed", 2.0).draw(rng) == 2.0
+    with pytest.raises(ParameterError, match="a <= b"):
+        Distribution("uniform", 2.0, 1.0)
     with pytest.raises(ParameterError, match="no distribution for"):
         OperatorPopulation({"max_force": Distribution("fixed", 20.0)})
     with pytest.raises(ParameterError, match="max_force"):
@@ -271,3 +279,8 @@ def test_in_null_space_the_push_is_along_the_elbow_self_motion_which_alone_moves
         state = controller.state
         assert np.linalg.norm(state.tip_position - kinematics.compute(q0).tip_position) < 2e-4
     assert null_vector.shape == (7,)
+
+
+def test_docs_list_the_population_as_the_code_declares_it() -> None:
+    text = (ROOT / "docs" / "study.md").read_text(encoding="utf-8")
+    assert DEFAULT_POPULATION.table() in text  # regenerate with OperatorPopulation.table()

@@ -64,12 +64,13 @@ class ClosedLoopParams:
 @dataclass(frozen=True)
 class PressRecord:
     """A button press: ``time_s`` from the task's start, the button, and the goal's two
-    conditions at that moment (as the controller saw them)."""
+    conditions and the clearance (m) at that moment (as the controller saw them)."""
 
     time_s: float
     button: str
     target_reached: bool
     collision_free: bool
+    clearance: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +79,8 @@ class TaskOutcome:
 
     Times in s from the task's start. duration_s: to the first moment of the held goal
     (None when not completed); duration_from_input_s: from the first handle input;
-    first_input_s; completed_s: end of the hold; elapsed_s: how long the task ran.
+    first_input_s; first_reached_s: the cone first turned green (collision or not);
+    completed_s: end of the hold; elapsed_s: how long the task ran.
     red_presses, green_presses: buttons; presses: each press with what the system showed
     then; null_space_s: time spent in null-space mode;
     record: the record made (task P); final_clearance (m), final_position_error (m),
@@ -91,6 +93,7 @@ class TaskOutcome:
     duration_s: float | None
     duration_from_input_s: float | None
     first_input_s: float | None
+    first_reached_s: float | None
     completed_s: float | None
     elapsed_s: float
     red_presses: int
@@ -188,6 +191,7 @@ class OfflineSession:
         null_space_steps = 0
         record: PoseRecord | None = None
         completed: TaskEvent | None = None
+        first_reached: int | None = None  # cycle the cone first turned green
         while True:
             state = controller.state
             goal = self._goal.evaluate(state.q, state.tip_position, state.tip_rotation)
@@ -198,6 +202,8 @@ class OfflineSession:
                 collision_free=goal.collision_free,
                 mode=controller.mode,
             )
+            if goal.target_reached and first_reached is None:
+                first_reached = self._step - start_step
             if event is not None:
                 events.append(event)
                 completed = event
@@ -225,6 +231,7 @@ class OfflineSession:
                         button=press.button,
                         target_reached=goal.target_reached,
                         collision_free=goal.collision_free,
+                        clearance=goal.clearance,
                     )
                 )
                 input_event = tracker.note_input(stamp_ns, mode=controller.mode)
@@ -269,6 +276,7 @@ class OfflineSession:
             duration_s=None if completed is None else completed.duration_s,
             duration_from_input_s=None if completed is None else completed.duration_from_input_s,
             first_input_s=None if first_input is None else (first_input - start_ns) * 1e-9,
+            first_reached_s=None if first_reached is None else first_reached * ts,
             completed_s=None
             if completed is None or completed.completed_ns is None
             else (completed.completed_ns - start_ns) * 1e-9,

@@ -344,8 +344,8 @@ class SimulatedOperator:
 
     def _reach(self, t: float, seen: Observation) -> None:
         p = self._task
-        scenario = self._brief.scenario if self._brief is not None else None
-        assert scenario is not None
+        assert self._brief is not None
+        scenario = self._brief.scenario
         if self._lapse_until is not None:
             if t < self._lapse_until:
                 self._phase = "lapse"

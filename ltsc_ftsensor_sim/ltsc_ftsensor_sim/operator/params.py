@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from statistics import NormalDist
 from typing import Any, Literal
 
 import numpy as np
@@ -286,8 +287,6 @@ class Distribution:
         if self.kind == "uniform":
             return self.a + (self.b - self.a) * z
         if self.kind == "normal":
-            from statistics import NormalDist
-
             value = NormalDist(self.a, self.b).inv_cdf(min(max(z, 1e-12), 1 - 1e-12))
             return min(max(value, self.low), self.high)
         return self.a

@@ -262,6 +262,7 @@ def participants_json(
             "duration_s": outcome.duration_s,
             "duration_from_input_s": outcome.duration_from_input_s,
             "first_input_s": outcome.first_input_s,
+            "first_reached_s": outcome.first_reached_s,
             "completed_s": outcome.completed_s,
             "elapsed_s": outcome.elapsed_s,
             "red_presses": outcome.red_presses,
@@ -272,6 +273,7 @@ def participants_json(
                     "button": press.button,
                     "target_reached": press.target_reached,
                     "collision_free": press.collision_free,
+                    "clearance_m": press.clearance,
                 }
                 for press in outcome.presses
             ],
