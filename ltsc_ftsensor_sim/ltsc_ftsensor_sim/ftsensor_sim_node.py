@@ -27,7 +27,7 @@ Interface (names relative; ``ltsc launch`` puts them under ``/ltsc``):
 
 Threads: the **sensor loop** (own thread, SCHED_FIFO ``realtime_priority`` when the system
 allows it) sleeps to absolute deadlines (``DeadlineClock``)
-and runs the pure sensor layer (``Mini45Model``, ``MovingMedianFilter``, ``ForceProfile``)
+and runs the pure sensor layer (``Mini45Model``, ``WrenchFilter``, ``ForceProfile``)
 once per sample; the **executor** (MultiThreadedExecutor) handles the subscription, the
 services and the replies of the controller's services; the **forwarder** (own thread) makes
 the controller calls one at a time, in press order, and waits (bounded) for their replies, so
@@ -62,10 +62,12 @@ from rclpy.qos import (
 )
 from std_srvs.srv import Trigger
 
+from ltsc_ftsensor_sim.conversions import ReusedWrench
 from ltsc_ftsensor_sim.params import FtSensorSimParams
 from ltsc_ftsensor_sim.sensor.force_profile import ForceProfile, ProfileEvent
-from ltsc_ftsensor_sim.sensor.median_filter import MedianFilterParams, MovingMedianFilter
+from ltsc_ftsensor_sim.sensor.median_filter import MedianFilterParams
 from ltsc_ftsensor_sim.sensor.mini45 import Mini45Model, Mini45Params
+from ltsc_ftsensor_sim.sensor.wrench_filter import WrenchFilter, WrenchFilterParams
 from ltsc_msgs.msg import ButtonState
 from ltsc_msgs.srv import PressButton, RecordPose, SetMode
 
@@ -97,26 +99,6 @@ STATISTICS_WINDOW = 1000  # sensor periods in the loop statistics (1 s at 1 kHz)
 GIL_SWITCH_INTERVAL = 1e-4  # s: the sensor loop gets the GIL back within 0.1 ms, not 5 ms
 
 
-class _ReusedWrench:
-    """One WrenchStamped refilled per sample: publishing serializes it at once, and
-    refilling costs ~1 µs where building a new message (``wrench_to_msg``) costs ~9 µs,
-    twice per sample at 1 kHz."""
-
-    def __init__(self, frame_id: str) -> None:
-        self.msg = WrenchStamped()
-        self.msg.header.frame_id = frame_id
-        self._stamp = self.msg.header.stamp
-        self._force = self.msg.wrench.force
-        self._torque = self.msg.wrench.torque
-
-    def fill(self, wrench: FloatArray, stamp_ns: int) -> WrenchStamped:
-        """The message with ``wrench`` [f N; τ N·m] and ``stamp_ns`` (ns since the epoch)."""
-        self._stamp.sec, self._stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        f, t = self._force, self._torque
-        f.x, f.y, f.z, t.x, t.y, t.z = wrench.tolist()
-        return self.msg
-
-
 @dataclass
 class _Forward:
     """A controller call for the forwarder thread, and where its outcome goes."""
@@ -144,8 +126,11 @@ class FtSensorSimNode(LtscNode):
             else None
         )
         self._model = Mini45Model(sensor)
-        self._filter = MovingMedianFilter.for_rate(
-            sensor.rate_hz, self._settings.get(MedianFilterParams)
+        # The same stage as wrench_filter_node; its stale timeout and tare stay at their
+        # defaults (the loop pushes every sample; its clock is the sample clock).
+        self._filter = WrenchFilter(
+            WrenchFilterParams(input_rate_hz=sensor.rate_hz),
+            self._settings.get(MedianFilterParams),
         )
         self._period_ns = round(1e9 / sensor.rate_hz)
 
@@ -358,8 +343,8 @@ class FtSensorSimNode(LtscNode):
             self.get_logger().warning(f"{refused}; running with normal scheduling")
         period_ns = self._period_ns
         period = period_ns * 1e-9
-        raw_msg = _ReusedWrench(self._params.frame_id)
-        filtered_msg = _ReusedWrench(self._params.frame_id)
+        raw_msg = ReusedWrench(self._params.frame_id)
+        filtered_msg = ReusedWrench(self._params.frame_id)
         clock = DeadlineClock(period_ns, max_lag=self._params.max_catch_up)
         profile_start: int | None = None  # sample index where the profile's t = 0 is
         events_from = 0.0  # profile time (s) from which events are still due
@@ -391,16 +376,17 @@ class FtSensorSimNode(LtscNode):
             else:
                 applied = np.zeros(6)
             measured, saturated = self._model.measure(applied, t)
-            filtered = self._filter.push(measured)
+            stamp_ns = first_stamp_ns + k * period_ns
+            filtered = self._filter.push(measured, now_ns=stamp_ns, stamp_ns=stamp_ns)
             if saturated:
                 self._saturated_samples += 1
                 self.get_logger().warning(
                     f"Mini45 saturated ({self._saturated_samples} samples so far)",
                     throttle_duration_sec=1.0,
                 )
-            stamp_ns = first_stamp_ns + k * period_ns
             self._raw_publisher.publish(raw_msg.fill(measured, stamp_ns))
-            self._publisher.publish(filtered_msg.fill(filtered, stamp_ns))
+            if filtered is not None:  # None only for a non-finite sample, which Mini45 never gives
+                self._publisher.publish(filtered_msg.fill(filtered, stamp_ns))
             if self._profile is not None and profile_start is not None:
                 events_to = (k - profile_start + 1) * period  # also what a skip jumped over
                 for event in self._profile.events_between(events_from, events_to):
