@@ -18,11 +18,15 @@ setup(
     zip_safe=True,
     maintainer="ltsc maintainers",
     maintainer_email="maintainers@ltsc.example.org",
-    description="Simulated ATI Mini45 handle: sensor model, moving median filter, buttons.",
+    description="The handle: simulated ATI Mini45 with buttons, the moving median filter stage, "
+    "an ATI Net F/T RDT client.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "ftsensor_sim_node = ltsc_ftsensor_sim.ftsensor_sim_node:main",
+            "wrench_filter_node = ltsc_ftsensor_sim.wrench_filter_node:main",
+            "netft_rdt_node = ltsc_ftsensor_sim.netft_rdt_node:main",
+            "netft_rdt_simulator = ltsc_ftsensor_sim.netft.rdt_simulator:main",
         ],
     },
 )

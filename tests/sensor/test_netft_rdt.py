@@ -234,3 +234,8 @@ def test_the_stream_converts_accounts_and_counts_malformed_datagrams() -> None:
     assert stream.sequence.lost == 2 and stream.sequence.duplicates == 1
     assert stream.status_errors == 1 and stream.last_status == 0x80000000
     assert stream.last_ft_sequence == 105
+    # A single-record datagram (the real-time path) with a status, and one that is late.
+    (sample,) = stream.feed(_record_bytes(6, 106, 0x80010000, (-2_500_000, 0, 0, 0, 0, 1)))
+    assert sample.status == 0x80010000 and sample.wrench == (-2.5, 0.0, 0.0, 0.0, 0.0, 1e-6)
+    assert stream.feed(_record_bytes(3, 103, 0, (0,) * 6)) == []
+    assert stream.status_errors == 2 and stream.sequence.late == 1 and stream.records == 6

@@ -177,3 +177,15 @@ def test_bad_settings_are_refused() -> None:
         RdtSensorSimulator(rate_hz=8000.0)
     with pytest.raises(ValueError, match="sequence_channel"):
         RdtSensorSimulator(sequence_channel=6)
+
+
+def test_forget_client_goes_silent_until_the_next_start(
+    simulator: RdtSensorSimulator, client: Client
+) -> None:
+    client.send(Command.START_REALTIME_STREAMING)
+    client.records(5)
+    simulator.forget_client()  # as a sensor that restarted
+    client.drain()
+    assert not simulator.streaming and client.drain() == 0
+    client.send(Command.START_REALTIME_STREAMING)
+    assert client.records(1)[0].rdt_sequence == 1

@@ -278,6 +278,21 @@ class RdtStream:
     def feed(self, datagram: bytes | bytearray | memoryview) -> list[RdtSample]:
         """The in-order samples of one datagram (see the class docstring)."""
         self.datagrams += 1
+        if len(datagram) == RECORD_SIZE:  # real-time mode: one record (the 7 kHz path)
+            rdt, ft, status, fx, fy, fz, tx, ty, tz = RECORD.unpack_from(datagram)
+            self.records += 1
+            if self.sequence.observe(rdt) < 0:
+                return []
+            if status:
+                self.status_errors += 1
+            self.last_status = status
+            self.last_ft_sequence = ft
+            cpf, cpt = self.scale
+            return [
+                RdtSample(
+                    rdt, ft, status, (fx / cpf, fy / cpf, fz / cpf, tx / cpt, ty / cpt, tz / cpt)
+                )
+            ]
         try:
             records = decode_records(datagram)
         except RdtProtocolError as exc:

@@ -14,7 +14,8 @@ and answers
 
 The wrench (N, N·m → counts by ``scale``) and the status word are set at run time;
 :meth:`RdtSensorSimulator.drop` skips records on purpose (their sequence numbers are used,
-so a client sees a gap), ``drop_every`` drops every n-th. ``ft_sequence`` counts at
+so a client sees a gap), ``drop_every`` drops every n-th; :meth:`~RdtSensorSimulator.forget_client`
+goes silent as a restarted sensor would. ``ft_sequence`` counts at
 ``ft_rate_hz`` (7 kHz) from the simulator's start. For latency measurements,
 ``sequence_channel`` puts each record's ``rdt_sequence`` into one count channel and
 ``send_log`` keeps the send time (CLOCK_REALTIME ns) of each record of the current stream.
@@ -164,6 +165,12 @@ class RdtSensorSimulator:
         """Do not send the next ``count`` records (their sequence numbers are used)."""
         with self._lock:
             self._drop_pending += count
+
+    def forget_client(self) -> None:
+        """Stop streaming without a request, as a sensor that restarted: silence until the
+        next start request."""
+        with self._lock:
+            self._client = None
 
     @property
     def streaming(self) -> bool:

@@ -4,8 +4,10 @@ Used by ``wrench_filter_node`` (any WrenchStamped stream: the simulator's
 ``handle/wrench_raw``, ``netft_rdt_node``'s, ros-netft's ``/netft/wrench``) and by the
 handle simulator for its own ``handle/wrench``: one home for the filtering.
 
-Per sample (:meth:`WrenchFilter.push`, with the sample's stamp and the caller's
-monotonic clock):
+Per sample (:meth:`WrenchFilter.push`, with the sample's stamp and its arrival time on a
+clock of the caller's, the same that :meth:`WrenchFilter.check_stale` is given: the node
+uses the DDS reception time, so that samples queued while its thread was late still count
+as fresh; the simulator its sample clock):
 
 1. **Non-finite rejection**: a sample with NaN or infinity in any channel is dropped whole
    and counted (``rejected``); it produces no output and does not count as fresh input.
@@ -140,8 +142,8 @@ class WrenchFilter:
     ) -> FloatArray | None:
         """One raw sample in; the filtered, tared wrench out, or None if it was rejected.
 
-        now_ns: the caller's monotonic clock (ns) at arrival; stamp_ns: the sample's own
-        stamp (kept as :attr:`last_stamp_ns`, the output's stamp).
+        now_ns: the sample's arrival time (ns, the clock ``check_stale`` gets); stamp_ns:
+        its own stamp (kept as :attr:`last_stamp_ns`, the output's stamp).
         """
         self.received += 1
         values = np.asarray(sample, dtype=np.float64)
