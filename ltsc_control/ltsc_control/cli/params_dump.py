@@ -8,8 +8,25 @@ import textwrap
 from typing import TextIO
 
 from ltsc_control.cli.errors import CliError
-from ltsc_control.cli.launch import GRAPH
+from ltsc_control.cli.launch import GRAPH, GraphNode
 from ltsc_control.core.params import ParamInfo, describe
+
+
+def _optional_nodes() -> dict[GraphNode, list[type]]:
+    """Nodes ``ltsc launch`` does not start but whose parameters ``ltsc params`` lists: the
+    force/torque path to a real sensor (their package describes them)."""
+    from ltsc_ftsensor_sim.params_yaml import GENERATED
+
+    return {
+        GraphNode(facts.name, "ltsc_ftsensor_sim", facts.executable, facts.params_file): list(
+            facts.classes
+        )
+        for facts in GENERATED
+    }
+
+
+def _spec(node: str) -> GraphNode:
+    return next(g for g in (*GRAPH, *_optional_nodes()) if g.name == node)
 
 
 def parameter_classes() -> dict[str, list[type]]:
@@ -22,7 +39,8 @@ def parameter_classes() -> dict[str, list[type]]:
     classes = {node: list(found) for node, (_file, found) in node_parameter_classes().items()}
     classes["ftsensor_sim"] = list(PARAMETER_CLASSES)
     classes["gui_bridge"] = [GuiBridgeParams]
-    return {node.name: classes[node.name] for node in GRAPH}
+    graph = {node.name: classes[node.name] for node in GRAPH}
+    return graph | {node.name: found for node, found in _optional_nodes().items()}
 
 
 def _value(value: object) -> str:
@@ -63,7 +81,7 @@ def markdown() -> str:
         "",
     ]
     for node, found in parameter_classes().items():
-        spec = next(g for g in GRAPH if g.name == node)
+        spec = _spec(node)
         lines += [
             f"## `{node}` ({spec.package} / {spec.executable}, `{spec.params_file}`)",
             "",
@@ -90,7 +108,7 @@ def markdown() -> str:
 
 
 def dump(nodes: list[str] | None = None, out: TextIO | None = None) -> int:
-    """Print the parameters of ``nodes`` (default: all four)."""
+    """Print the parameters of ``nodes`` (default: every node)."""
     stream = out if out is not None else sys.stdout
     classes = parameter_classes()
     chosen = nodes or list(classes)
@@ -98,7 +116,7 @@ def dump(nodes: list[str] | None = None, out: TextIO | None = None) -> int:
     if unknown:
         raise CliError(f"unknown node {unknown[0]!r}; nodes: {', '.join(classes)}")
     for node in chosen:
-        spec = next(g for g in GRAPH if g.name == node)
+        spec = _spec(node)
         print(
             f"{node}  ({spec.package} {spec.executable}, defaults in {spec.params_file})",
             file=stream,
