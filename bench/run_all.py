@@ -21,7 +21,7 @@ import benchlib
 from benchlib import print_table
 
 #: In this order: the in-process ones first, the graph ones (several processes) last.
-BENCHMARKS = ("step_cost", "filter_cost", "offline_replay", "loop_timing", "latency")
+BENCHMARKS = ("step_cost", "filter_cost", "offline_replay", "loop_timing", "latency", "netft_rdt")
 
 
 def summary_markdown(machine: dict[str, Any], rows: list[list[str]]) -> str:
