@@ -16,7 +16,12 @@ ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
 EXECUTABLES = {
     "ltsc_control": ("controller_node", "state_node", "ltsc"),
-    "ltsc_ftsensor_sim": ("ftsensor_sim_node",),
+    "ltsc_ftsensor_sim": (
+        "ftsensor_sim_node",
+        "wrench_filter_node",
+        "netft_rdt_node",
+        "netft_rdt_simulator",
+    ),
     "ltsc_gui_bridge": ("gui_bridge_node",),
 }
 
