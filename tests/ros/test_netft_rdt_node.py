@@ -277,7 +277,48 @@ def test_a_silent_sensor_is_stale_and_restarted(
     assert "stream stale" in graph["node"].output()
 
 
-def test_bad_parameters_are_one_line_start_up_errors(ros_graph: Any, tmp_path: Any) -> None:
+def _separate_log_node(
+    ros_graph: Any, key: str, *, params: dict[str, Any], namespace: str | None = None
+) -> NodeProcess:
+    """Another netft_rdt_node of the graph with its own log folder, so that the graph's
+    netft_rdt_node.1.log stays the running node's."""
+    log_dir = ros_graph.log_dir / key
+    log_dir.mkdir(exist_ok=True)
+    node = NodeProcess(
+        "netft_rdt_node",
+        namespace=namespace or ros_graph.namespace,
+        env=ros_graph.env,
+        log_dir=log_dir,
+        params=params,
+    )
+    ros_graph.nodes[key] = node
+    return node
+
+
+def test_bias_on_start_zeroes_the_load_at_start_up(ros_graph: Any) -> None:
+    from geometry_msgs.msg import WrenchStamped
+
+    with RdtSensorSimulator(rate_hz=500.0, wrench=(0.0, 0.0, 9.81, 0.0, 0.0, 0.0)) as other:
+        host, port = other.address
+        node = _separate_log_node(
+            ros_graph,
+            "bias_on_start",
+            params={"address": host, "port": port, "bias_on_start": True},
+            namespace=f"{ros_graph.namespace}/bias_on_start",
+        )
+        raw = WrenchLog()
+        ros_graph.client.node.create_subscription(
+            WrenchStamped, f"{ros_graph.namespace}/bias_on_start/handle/wrench_raw", raw, _qos()
+        )
+        node.start()
+        wait_until(lambda: raw.latest() == (0.0,) * 6, STARTUP, "zero after the start-up bias")
+        assert other.requests[Command.SET_SOFTWARE_BIAS] == 1
+        assert other.bias_counts == (0, 0, 9_810_000, 0, 0, 0)
+        assert node.stop() == 0, node.output()
+        assert "bias_on_start: software bias sent" in node.output()
+
+
+def test_bad_parameters_are_one_line_start_up_errors(ros_graph: Any) -> None:
     for key, params, line in (
         (
             "bad_counts",
@@ -290,16 +331,7 @@ def test_bad_parameters_are_one_line_start_up_errors(ros_graph: Any, tmp_path: A
             "netft_rdt: cannot start: address: expected an IPv4 address or host name",
         ),
     ):
-        # Its own log folder: the graph's netft_rdt_node.1.log stays the running node's.
-        node = NodeProcess(
-            "netft_rdt_node",
-            namespace=ros_graph.namespace,
-            env=ros_graph.env,
-            log_dir=tmp_path / key,
-            params=params,
-        )
-        (tmp_path / key).mkdir()
-        ros_graph.nodes[key] = node
+        node = _separate_log_node(ros_graph, key, params=params)
         node.start()
         assert node.wait_exit(STARTUP) == 2, node.output()
         assert line in node.output()

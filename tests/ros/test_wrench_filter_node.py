@@ -320,9 +320,8 @@ def test_tare_zeroes_the_output_and_later_forces_are_relative(
     from std_srvs.srv import Trigger
 
     offset = [1.5, -0.5, 12.0, 0.02, -0.01, 0.3]
-    _play_until_output(
-        graph, lambda k: offset, "the offset", check=lambda w: np.allclose(w, offset)
-    )
+    _play_until_output(graph, lambda k: offset, "the offset")
+    # A full window of the offset (the output is offset − any earlier tare until then).
     wait_until(lambda: graph["output"].count() > 1.2 * WINDOW, 10.0, "a full median window")
     answer = ros_graph.client.call(Trigger, "handle/tare", timeout=15.0, idempotent=True)
     assert answer.success, answer.message
@@ -342,7 +341,7 @@ def test_remapped_input_and_decimated_output(ros_graph: Any) -> None:
     from geometry_msgs.msg import WrenchStamped
 
     ns = ros_graph.namespace
-    (ros_graph.log_dir / "remapped").mkdir()
+    (ros_graph.log_dir / "remapped").mkdir(exist_ok=True)
     node = RemappedNode(
         "wrench_filter_node",
         namespace=f"{ns}/remapped",
