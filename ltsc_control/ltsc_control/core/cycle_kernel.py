@@ -17,15 +17,13 @@ Arrays are float64; the functions never allocate Python objects in the loop.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Any, TypeVar, cast
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
+from ltsc_control.core.compiled import compiled
+
 FloatArray = npt.NDArray[np.float64]
-_F = TypeVar("_F", bound=Callable[..., Any])
 
 NEGLIGIBLE_STEP = 1e-15  # rad per cycle: a joint moving less than this never limits α
 
@@ -39,11 +37,6 @@ JOINT_LIMIT = 1  # a joint command was clamped to the margin band
 VELOCITY_LIMIT = 2  # q̇ was scaled or clipped to the joint velocity limits
 NULL_SPACE_LIMIT = 4  # the reshaping term was slowed or stopped at the margin band
 NON_FINITE = 8  # the command was not finite: q_cmd = q̂, q̇ = 0
-
-
-def compiled(function: _F) -> _F:
-    """numba ``njit`` (nopython, cached on disk), keeping the Python signature for mypy."""
-    return cast(_F, numba.njit(cache=True, nogil=True)(function))
 
 
 # ----------------------------------------------------------------------------- Eq. (2)

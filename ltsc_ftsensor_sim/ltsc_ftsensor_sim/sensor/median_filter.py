@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from ltsc_control.core.cycle_kernel import compiled
+from ltsc_control.core.compiled import compiled
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.params import param, validate_fields
 
