@@ -6,6 +6,7 @@ import math
 import re
 from pathlib import Path
 
+import law_reference as ref
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -20,7 +21,6 @@ from ltsc_control.core.controller import (
 )
 from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.laws import learned_objective, learned_objective_gradient
 from ltsc_control.core.limits import LimitParams
 from ltsc_control.core.params import describe, to_mapping
 from ltsc_control.core.records import PoseRecord, RecordLibrary
@@ -283,9 +283,7 @@ def test_learned_step_keeps_the_primary_task(
         state = kin.compute(q)
         term = learned.qdot - naive.qdot
         significant += np.linalg.norm(term) > 1e-4  # rad/s: the learned term is really there
-        gradient = learned_objective_gradient(
-            q, state.tip_position, q_rec, record.position, **objective
-        )
+        gradient = ref.learned_descent(q, state.tip_position, q_rec, record.position, **objective)
         sigma = np.linalg.svd(state.jacobian, compute_uv=False)
         lam2 = null_space_damping**2
         leak = np.max(lam2 * sigma / (sigma**2 + lam2))
@@ -295,8 +293,34 @@ def test_learned_step_keeps_the_primary_task(
     assert significant > 25
 
 
+def test_the_controller_runs_the_laws_of_core_laws(
+    kin: RobotKinematics, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A change to a law in ``core/laws.py`` changes the robot: with LearnedLaw.descent
+    giving z = 0 the learned step is the naive one, with NullSpaceLaw.reshaping giving
+    z = 0 the null-space step only holds the pose."""
+    _, record = null_space_record(kin, seconds=1.0)
+    library = RecordLibrary()
+    library.add(record)
+    wrench = np.array([4.0, -2.0, 1.0, 0.1, 0.0, 0.2])
+    learned = make(kin, mode=Mode.LEARNED)
+    learned.set_records(library)
+    before = learned.step(wrench)
+    naive = make(kin).step(wrench)
+    assert np.linalg.norm(before.qdot - naive.qdot) > 1e-4  # the learned term acts
+    monkeypatch.setattr(laws.LearnedLaw, "descent", lambda self, q, *_: np.zeros(q.size))
+    learned.set_configuration(Q0)
+    np.testing.assert_allclose(learned.step(wrench).qdot, naive.qdot, rtol=1e-12, atol=1e-15)
+    null_space = make(kin, mode=Mode.NULL_SPACE)
+    assert np.linalg.norm(null_space.step(wrench).qdot) > 1e-3  # the arm reshapes
+    monkeypatch.setattr(laws.NullSpaceLaw, "reshaping", lambda self, state, _: np.zeros(7))
+    null_space.set_configuration(Q0)  # the held pose is this one: nothing left to do
+    assert np.linalg.norm(null_space.step(wrench).qdot) < 1e-9
+
+
 def test_controller_steps_equal_the_law_functions(kin: RobotKinematics) -> None:
-    """The controller's fast path computes exactly the laws of ``core.laws``."""
+    """The controller's compiled step computes the laws as written out in plain numpy
+    (``law_reference``: explicit inverse and N), away from every limit."""
     q_rec, record = null_space_record(kin, seconds=1.0)
     library = RecordLibrary()
     library.add(record)
@@ -309,7 +333,7 @@ def test_controller_steps_equal_the_law_functions(kin: RobotKinematics) -> None:
         learned = make(kin, q=q, mode=Mode.LEARNED)
         learned.set_records(library)
         result = learned.step(wrench)
-        expected = laws.learned_joint_velocity(
+        expected = ref.learned_joint_velocity(
             q,
             state.tip_position,
             state.jacobian,
@@ -328,11 +352,11 @@ def test_controller_steps_equal_the_law_functions(kin: RobotKinematics) -> None:
         state = null_space.state
         hold_position, hold_rotation = null_space.hold_pose
         result = null_space.step(wrench)
-        expected = laws.null_space_joint_velocity(
+        expected = ref.null_space_joint_velocity(
             wrench[:3],
             state.tip_position,
             state.tip_rotation,
-            jacobian=state.jacobian,
+            J=state.jacobian,
             elbow_jacobian=state.elbow_jacobian,
             hold_position=hold_position,
             hold_rotation=hold_rotation,
@@ -379,7 +403,7 @@ def _reshaped_return(
         worst_angle = max(worst_angle, rotation_angle(state.tip_rotation, record.rotation))
         peak = max(peak, float(np.max(np.abs(result.qdot))))
         if i % 500 == 0:
-            f = learned_objective(
+            f = ref.learned_objective(
                 state.q, state.tip_position, record.q, record.position, **objective
             )
             monotonic &= f < f_previous

@@ -10,8 +10,9 @@ numba invalidates a cached function when *its own* source file changes, not when
 function it calls in another file does. So a compiled function calls compiled functions of
 its own module only; what must change with a law lives in the law's module.
 
-Used by the controller's cycle (``core/cycle_kernel.py``) and the handle simulator's moving
-median (``ltsc_ftsensor_sim/sensor/median_filter.py``).
+Used by the controller's cycle (``core/cycle_kernel.py``), the learned law
+(``core/laws.py``) and the handle simulator's moving median
+(``ltsc_ftsensor_sim/sensor/median_filter.py``).
 """
 
 from __future__ import annotations

@@ -8,6 +8,10 @@ Modes (red button toggles between NULL_SPACE and the last task mode):
   is a small feedback twist holding the tip pose captured on entering the mode and α ≤ 1
   stops the reshaping at a joint limit (null-space limit).
 
+The laws themselves (the twist and the reshaping vector z each one gives the cycle) are
+``core/laws.py``: :class:`~ltsc_control.core.laws.LearnedLaw` and
+:class:`~ltsc_control.core.laws.NullSpaceLaw`, built here from :class:`ControllerParams`.
+
 Every cycle, in order: wrench check (non-finite → zero, ``input_rejected``), twist,
 workspace limit on the twist, law, null-space limit on the reshaping term, joint velocity
 limit, integration, joint position clamp. Tracking is ideal: q̂ ← q_cmd. The controller
@@ -30,7 +34,7 @@ from ltsc_control.core import cycle_kernel as _kernel
 from ltsc_control.core import params as _params
 from ltsc_control.core.errors import ParameterError
 from ltsc_control.core.kinematics import KinematicState, RobotKinematics
-from ltsc_control.core.laws import learned_gain, pose_hold_twist
+from ltsc_control.core.laws import LEARNED_GRADIENTS, LearnedLaw, NullSpaceLaw
 from ltsc_control.core.limits import (
     JointLimits,
     LimitParams,
@@ -44,8 +48,6 @@ from ltsc_control.core.twist import TwistParams, wrench_to_twist_unchecked
 
 FloatArray = npt.NDArray[np.float64]
 _P = TypeVar("_P")
-
-LEARNED_GRADIENTS = ("normalised", "joint")  # see ControllerParams.learned_gradient
 
 
 class Mode(IntEnum):
@@ -206,25 +208,6 @@ def _subset(cls: type[_P], source: object) -> _P:
     return cls(**{info.name: getattr(source, info.name) for info in _params.describe(cls)})
 
 
-def descent_weights(q_range: FloatArray, gradient: str) -> FloatArray:
-    """w of the learned descent z = g · w ⊙ (q*_rec − q̂) (Eq. 5), read-only (n,).
-
-    normalised: w = 2 ⊘ q_range (−∇_u f with u = q ⊘ q_range; z in rad/s);
-    joint: w = 2 ⊘ q_range² (the literal −∇_q f; z in 1/s).
-    """
-    if gradient == "normalised":
-        weights = 2.0 / q_range
-    elif gradient == "joint":
-        weights = 2.0 / (q_range * q_range)
-    else:
-        raise ParameterError(
-            f"learned_gradient: expected one of {list(LEARNED_GRADIENTS)}, got {gradient!r}"
-        )
-    weights = np.ascontiguousarray(weights, dtype=np.float64)
-    weights.setflags(write=False)
-    return weights
-
-
 class StepResult(NamedTuple):
     """Outcome of one cycle (immutable; a named tuple: cheap to build at 1 kHz). Arrays are
     fresh (owned by the caller).
@@ -280,12 +263,13 @@ class LearnedTaskSpaceController:
         self._damping = params.damping
         self._null_space_damping = params.null_space_damping
         self._qdot_max = params.qdot_max
-        self._descent_weights = descent_weights(kinematics.q_range, params.learned_gradient)
+        self._learned = LearnedLaw.from_params(params, kinematics.q_range)  # Eq. (3)–(5)
+        self._null_space = NullSpaceLaw.from_params(params)
         self._bounds = self._limits.bounds
         self._zero_wrench = np.zeros(6)
         self._zero_wrench.setflags(write=False)
-        self._no_reshaping = np.zeros(kinematics.nq)  # z of the naive law (never read)
-        self._no_reshaping.setflags(write=False)  # read-only, as record.q: one signature
+        # z of the naive law: never read, writable as the laws' z, so one compiled signature
+        self._no_reshaping = np.zeros(kinematics.nq)
         self._library: RecordLibrary | None = None
         self._records: tuple[PoseRecord, ...] = ()
         self._state = kinematics.compute(self._check_configuration(q_initial, "q_initial"))
@@ -300,26 +284,25 @@ class LearnedTaskSpaceController:
         """Compile (first run on this machine) or load the compiled cycle and record search
         now, not in a control cycle; no state changes."""
         state = self._state
-        # z: read-only (naive: _no_reshaping, learned: record.q) or new (null space)
-        self._joint_command(state, np.zeros(6), state.q, _kernel.DESCENT, 0.0)
-        self._joint_command(state, np.zeros(6), np.zeros(state.q.size), _kernel.GIVEN, 0.0)
+        self._joint_command(state, np.zeros(6), None)
+        self._learned.descent(state.q, state.tip_position, state.q, state.tip_position)
         no_poses = np.zeros((1, 3)), np.zeros((1, 9))  # the types of RecordLibrary's arrays
         _kernel.closest_record(*no_poses, 0, state.tip_position, state.tip_flat, 1.0, 1.0)
         no_rows = np.zeros(0, dtype=np.int64)
         _kernel.closest_among(*no_poses, no_rows, state.tip_position, state.tip_flat, 1.0, 1.0)
 
     def _joint_command(
-        self, state: KinematicState, twist: FloatArray, z: FloatArray, reshaping: int, gain: float
+        self, state: KinematicState, twist: FloatArray, z: FloatArray | None
     ) -> tuple[FloatArray, FloatArray, int]:
-        """``cycle_kernel.joint_command`` with this controller's parameters and bounds."""
+        """q̇ = J⁺ ẋ + s(N z) of the laws (``laws.joint_velocity``; z None: naive), the
+        limits and q_cmd = q̂ + Ts q̇: ``cycle_kernel.joint_command`` with this controller's
+        parameters and bounds."""
         return _kernel.joint_command(
             state.q,
             state.jacobian,
             twist,
-            z,
-            reshaping,
-            gain,
-            self._descent_weights,
+            self._no_reshaping if z is None else z,
+            z is not None,
             self._damping,  # Eq. (2)
             self._null_space_damping,  # N = I − J⁺ J (Eq. 4)
             self._qdot_max,
@@ -479,21 +462,19 @@ class LearnedTaskSpaceController:
         """One control cycle with the handle wrench [f (N); τ (N·m)] in the handle frame.
 
         Never raises on a bad wrench (replaced by zero, ``input_rejected``); q̂ ← q_cmd.
-        The twist, the workspace limit, the record search and the unprojected reshaping
-        vector are computed here; J⁺, the projection, the limits and the integration in
-        one compiled call (``cycle_kernel.joint_command``).
+        Each law gives the twist ẋ and the reshaping vector z of q̇ = J⁺ ẋ + s(N z)
+        (``laws``); J⁺, the projection, the limits and the integration are one compiled
+        call (``cycle_kernel.joint_command``).
         """
         w, rejected = self._read_wrench(wrench)
         state = self._state
         mode = self._mode
         workspace_limit = False
         record_index: int | None = None
-        reshaping = _kernel.NO_RESHAPING  # what z of q̇ = J⁺ ẋ + s(N z) is (Eq. 3–4)
-        z = self._no_reshaping
-        gain = 0.0
+        z: FloatArray | None = None  # naive law (Eq. 2): no reshaping
         if mode is Mode.NULL_SPACE:
-            twist = self._hold_twist(state)  # pose-hold feedback
-            z, reshaping = self._elbow_torque(state, w), _kernel.GIVEN
+            twist = self._null_space.hold_twist(state, self._hold_position, self._hold_rotation)
+            z = self._null_space.reshaping(state, w)
         else:
             twist = wrench_to_twist_unchecked(w, self._params)  # v = c_p R f, ω = c_o R τ
             workspace_limit = limit_workspace_velocity(
@@ -501,19 +482,12 @@ class LearnedTaskSpaceController:
             )
             if mode is Mode.LEARNED and self._library is not None:
                 record_index = self._library.closest_trusted(state.tip_position, state.tip_flat)
-                if record_index is not None:
+                if record_index is not None:  # Eq. (3)–(5): z = −∇f toward the record
                     record = self._records[record_index]
-                    # z = g · w ⊙ (q*_rec − q̂) toward the record (Eq. 5, w: descent_weights),
-                    # formed in the compiled cycle from g = q̇_max w1 / (‖p*_rec − p̂‖ + w2)
-                    z, reshaping = record.q, _kernel.DESCENT
-                    gain = learned_gain(
-                        state.tip_position,
-                        record.position,
-                        w1=self._params.learned_w1,
-                        w2=self._params.learned_w2,
-                        qdot_max=self._qdot_max,
+                    z = self._learned.descent(
+                        state.q, state.tip_position, record.q, record.position
                     )
-        q_cmd, qdot, flags = self._joint_command(state, twist, z, reshaping, gain)
+        q_cmd, qdot, flags = self._joint_command(state, twist, z)
         if flags & _kernel.NON_FINITE:  # q_cmd = q̂ and q̇ = 0 already: never emit NaN/inf
             twist = np.zeros(6)
         self._state = self._kinematics.compute_trusted(q_cmd.copy())
@@ -529,23 +503,4 @@ class LearnedTaskSpaceController:
             velocity_limit=velocity_limit,
             mode=mode,
             record_index=record_index,
-        )
-
-    def _elbow_torque(self, state: KinematicState, w: FloatArray) -> FloatArray:
-        """Null-space mode: c_ns J_elbowᵀ f with the handle force (base frame) on the elbow."""
-        force = self._handle_rotation @ w[:3]
-        torque: FloatArray = self._params.null_space_gain * (state.elbow_jacobian.T @ force)
-        return torque
-
-    def _hold_twist(self, state: KinematicState) -> FloatArray:
-        """Null-space mode: feedback twist toward the pose captured on entering the mode."""
-        return pose_hold_twist(
-            state.tip_position,
-            state.tip_rotation,
-            self._hold_position,
-            self._hold_rotation,
-            position_gain=self._params.null_space_position_gain,
-            orientation_gain=self._params.null_space_orientation_gain,
-            max_linear_speed=self._params.max_linear_speed,
-            max_angular_speed=self._params.max_angular_speed,
         )

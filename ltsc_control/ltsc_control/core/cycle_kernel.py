@@ -1,15 +1,19 @@
-"""The compiled inner part of one control cycle (numba): Eq. (2)–(4) and the joint limits.
+"""The compiled inner part of one control cycle (numba): Eq. (2)–(4), the joint limits, and
+the Eq. (1) record scorer.
 
 One control cycle works on 6- and 7-element vectors, where every numpy call costs about a
 microsecond of interpreter overhead whatever it computes; the cycle made of some thirty
 such calls cost 22–45 µs (bench/README.md). The functions here are the same mathematics
-compiled once by numba (``cache=True``: compiled on first use, then loaded from
-``__pycache__``), called once per cycle by :meth:`LearnedTaskSpaceController.step` through
+compiled once (``core/compiled.py``: on first use, then loaded from ``__pycache__``),
+called once per cycle by :meth:`LearnedTaskSpaceController.step` through
 :func:`joint_command`.
 
 They are the only implementation: ``laws.damped_pseudo_inverse``, ``laws.project_null_space``,
-``laws.scale_to_max_abs`` and the joint-limit functions of ``limits`` call them, so the
-tests of those (against independent calculations) test these too.
+``laws.scale_to_max_abs``, ``laws.joint_velocity``, the joint-limit functions of ``limits``
+and ``RecordLibrary.closest`` call them, so the tests of those (against independent
+calculations) test these too. What a law puts into the cycle (its twist and its reshaping
+vector z) is the law's own, in ``laws``; the kernel knows no law. A compiled function calls
+compiled functions of this file only (numba's cache would not see a change elsewhere).
 
 Arrays are float64; the functions never allocate Python objects in the loop.
 """
@@ -26,11 +30,6 @@ from ltsc_control.core.compiled import compiled
 FloatArray = npt.NDArray[np.float64]
 
 NEGLIGIBLE_STEP = 1e-15  # rad per cycle: a joint moving less than this never limits α
-
-# What joint_command does with its reshaping_input (z before the projection N, Eq. 3–4).
-NO_RESHAPING = 0  # none: q̇ = J⁺ ẋ (naive law)
-GIVEN = 1  # z = reshaping_input (null-space mode: c_ns J_elbowᵀ f)
-DESCENT = 2  # z = descent_gain · descent_weights ⊙ (reshaping_input − q̂) (learned law, Eq. 5)
 
 # Bits of the flags returned by joint_command.
 JOINT_LIMIT = 1  # a joint command was clamped to the margin band
@@ -248,14 +247,39 @@ def pack_bounds(
 
 
 @compiled
+def joint_velocity(
+    jacobian: FloatArray,
+    twist: FloatArray,
+    reshaping: FloatArray,
+    has_reshaping: bool,
+    damping: float,
+    null_space_damping: float,
+    qdot_max: float,
+) -> tuple[FloatArray, FloatArray]:
+    """(J⁺_λ ẋ, s(N z)) with N = I − J⁺_λN J (Eq. 2–4) and s the uniform scaling to
+    |q̇_i| ≤ q̇_max; the second is zeros when ``has_reshaping`` is False (z unread).
+    See ``laws.joint_velocity``. New arrays."""
+    n = jacobian.shape[1]
+    pinv = damped_pseudo_inverse(jacobian, damping)
+    task = _matvec(pinv, twist)  # J⁺ ẋ (Eq. 2)
+    if not has_reshaping:
+        return task, np.zeros(n)
+    if null_space_damping == damping:
+        projector_pinv = pinv
+    else:
+        projector_pinv = damped_pseudo_inverse(jacobian, null_space_damping)
+    reshaped = project_null_space(jacobian, projector_pinv, reshaping)
+    scale_to_max_abs(reshaped, qdot_max)
+    return task, reshaped
+
+
+@compiled
 def joint_command(
     q: FloatArray,
     jacobian: FloatArray,
     twist: FloatArray,
-    reshaping_input: FloatArray,
-    reshaping: int,
-    descent_gain: float,
-    descent_weights: FloatArray,
+    reshaping: FloatArray,
+    has_reshaping: bool,
     damping: float,
     null_space_damping: float,
     qdot_max: float,
@@ -263,13 +287,12 @@ def joint_command(
     bounds: FloatArray,
     uniform_velocity: bool,
 ) -> tuple[FloatArray, FloatArray, int]:
-    """q_cmd and q̇ of one cycle from the twist and the (unprojected) reshaping vector z
-    (``reshaping``: NO_RESHAPING, GIVEN or DESCENT, see above).
+    """q_cmd and q̇ of one cycle from the twist ẋ and the (unprojected) reshaping vector z
+    of the law (``has_reshaping`` False: the naive law, z unread).
 
-    q̇ = J⁺_λ ẋ (Eq. 2) + α · s(N z) with N = I − J⁺_λN J (Eq. 3–4), s the uniform
-    scaling to |q̇_i| ≤ q̇_max, α the null-space limit; then the joint velocity limit,
-    q_cmd = q̂ + Ts q̇ and the clamp to the band (see ``controller`` for the order).
-    ``bounds`` holds the joint bounds as rows (see :func:`pack_bounds`).
+    q̇ = J⁺_λ ẋ + α · s(N z) (:func:`joint_velocity`), α the null-space limit; then the
+    joint velocity limit, q_cmd = q̂ + Ts q̇ and the clamp to the band (see ``controller``
+    for the order). ``bounds`` holds the joint bounds as rows (see :func:`pack_bounds`).
     Returns (q_cmd, q̇, flags) with the bits JOINT_LIMIT, VELOCITY_LIMIT,
     NULL_SPACE_LIMIT, NON_FINITE; a non-finite result gives q_cmd = q̂, q̇ = 0.
     """
@@ -277,27 +300,11 @@ def joint_command(
     center, half_width, velocity, inverse_velocity = bounds[4], bounds[5], bounds[6], bounds[7]
     n = q.shape[0]
     m = twist.shape[0]
-    pinv = damped_pseudo_inverse(jacobian, damping)
-    task = _matvec(pinv, twist)  # J⁺ ẋ (Eq. 2)
+    task, reshaped = joint_velocity(
+        jacobian, twist, reshaping, has_reshaping, damping, null_space_damping, qdot_max
+    )
     flags = 0
-    has_reshaping = reshaping != NO_RESHAPING
-    if has_reshaping:
-        if reshaping == DESCENT:  # z = g · w ⊙ (q*_rec − q̂), the learned law's −∇_q f
-            z = np.empty(n)
-            for i in range(n):
-                z[i] = descent_gain * descent_weights[i] * (reshaping_input[i] - q[i])
-        else:
-            z = reshaping_input
-        if null_space_damping == damping:
-            projector_pinv = pinv
-        else:
-            projector_pinv = damped_pseudo_inverse(jacobian, null_space_damping)
-        reshaped = project_null_space(jacobian, projector_pinv, z)
-        scale_to_max_abs(reshaped, qdot_max)
-        qdot = task + reshaped
-    else:
-        reshaped = np.zeros(n)
-        qdot = task.copy()
+    qdot = task + reshaped
     q_cmd = q + cycle_time * qdot
     if in_band(q_cmd, center, half_width):  # the usual case: no position limit can act
         if limit_joint_velocity(qdot, velocity, inverse_velocity, uniform_velocity):

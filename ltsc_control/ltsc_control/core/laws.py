@@ -1,28 +1,63 @@
-"""The three velocity-level control laws of learned task space control (``shared/method.md``).
+"""The three control laws of learned task space control (``docs/method.md``), as the
+controller runs them.
 
 All vectors are in the base frame; twists are [v (m/s); ω (rad/s)], joint velocities rad/s.
+Every law is the same joint velocity with its own task twist ẋ and reshaping vector z:
 
-- Eq. (2), naive:    q_cmd = q̂ + Ts · J⁺ ẋ_cmd,  J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹
-- Eq. (3)–(5), learned: q_cmd = q̂ + Ts · (J⁺ ẋ_cmd + q̇_LRN),  q̇_LRN = −N ∇_u f |_(x̂, q̂),
-  N = I − J⁺ J,  f = q̇_max · w1 / (‖p*_rec − p‖ + w2) · ‖(q*_rec − q) ⊘ q_range‖²,
-  the gradient in the normalised joints u = q ⊘ q_range (or in q: ``gradient="joint"``)
-- null space (reading): q̇ = c_ns · N · J_elbowᵀ f_base, saturated to q̇_max, plus J⁺ of a
-  small twist that holds the tip pose captured on entering the mode.
+    q̇ = J⁺ ẋ + s(N z),   J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹,   N = I − J⁺_N J        (joint_velocity)
 
-Projections ``N z`` are computed as ``z − J⁺ (J z)`` (two mat-vecs, N is never formed).
+with s the uniform scaling to |q̇_i| ≤ q̇_max (direction kept, so N z stays in the null space):
+
+- Eq. (2), naive: ẋ = the handle twist (``twist.wrench_to_twist``), no z.
+- Eq. (3)–(5), learned: ẋ as naive, z = −∇_u f from the closest record
+  (:meth:`LearnedLaw.descent`); without a record it is the naive law.
+- null space (reading): ẋ = a feedback twist holding the tip pose captured on entering the
+  mode (:meth:`NullSpaceLaw.hold_twist`), z = c_ns J_elbowᵀ f (:meth:`NullSpaceLaw.reshaping`).
+
+The controller (``core/controller.py``) calls exactly these each cycle; its compiled cycle
+(``cycle_kernel.joint_command``) evaluates :func:`joint_velocity` (the same compiled
+``cycle_kernel.joint_velocity``), then the joint limits and the integration
+q_cmd = q̂ + Ts q̇. The tests check these functions against plain numpy written out
+independently (``tests/core/law_reference.py``).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
 from ltsc_control.core import cycle_kernel as _kernel
+from ltsc_control.core.compiled import compiled
+from ltsc_control.core.errors import ParameterError
+
+if TYPE_CHECKING:
+    from ltsc_control.core.controller import ControllerParams
+    from ltsc_control.core.kinematics import KinematicState
+
+__all__ = [
+    "LEARNED_GRADIENTS",
+    "LearnedLaw",
+    "NullSpaceLaw",
+    "damped_pseudo_inverse",
+    "joint_velocity",
+    "pose_error",
+    "pose_hold_twist",
+    "project_null_space",
+    "scale_to_max_abs",
+]
 
 FloatArray = npt.NDArray[np.float64]
+
+#: The joints Eq. (5)'s gradient is taken in (``ControllerParams.learned_gradient``).
+LEARNED_GRADIENTS = ("normalised", "joint")
+
+
+# ----------------------------------------------------------------------------- shared
 
 
 def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
@@ -30,7 +65,7 @@ def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
 
     jacobian: (m, n); damping: λ (same unit as the Jacobian entries, here m ≈ rad mixed).
     Solved, not inverted: J Jᵀ + λ² I is symmetric positive definite for λ > 0, so
-    J⁺ = ((J Jᵀ + λ² I)⁻¹ J)ᵀ by one Cholesky factorisation (compiled,
+    J⁺ = ((J Jᵀ + λ² I)⁻¹ J)ᵀ by one Cholesky factorisation (compiled, the cycle's own,
     ``cycle_kernel``; LU should rounding break it). Each singular value σ of J maps to
     σ / (σ² + λ²) ≤ 1 / (2λ): bounded through singularities.
     """
@@ -41,39 +76,20 @@ def damped_pseudo_inverse(jacobian: FloatArray, damping: float) -> FloatArray:
     return result
 
 
-def null_space_projector(
-    jacobian: FloatArray, damping: float, *, pseudo_inverse: FloatArray | None = None
-) -> FloatArray:
-    """N = I − J⁺ J with the damped J⁺ (Eq. 4), shape (n, n).
-
-    With λ > 0 it is not an exact projector: J N = λ² (J Jᵀ + λ² I)⁻¹ J, i.e. a residual
-    of at most λ²/σ_min per unit of joint velocity. ``pseudo_inverse`` reuses a J⁺.
-    """
-    J = np.asarray(jacobian, dtype=np.float64)
-    J_pinv = damped_pseudo_inverse(J, damping) if pseudo_inverse is None else pseudo_inverse
-    projector: FloatArray = np.eye(J.shape[1]) - J_pinv @ J
-    return projector
-
-
 def project_null_space(
     jacobian: FloatArray, pseudo_inverse: FloatArray, vector: FloatArray
 ) -> FloatArray:
-    """N z = z − J⁺ (J z), without forming N; a new array."""
+    """N z = z − J⁺ (J z) (Eq. 4), without forming N; a new array.
+
+    With a damped J⁺ (λ > 0) N is not an exact projector: J N = λ² (J Jᵀ + λ² I)⁻¹ J, a
+    residual of at most λ²/σ_min per unit of the projected vector.
+    """
     result: FloatArray = _kernel.project_null_space(
         np.ascontiguousarray(jacobian, dtype=np.float64),
         np.ascontiguousarray(pseudo_inverse, dtype=np.float64),
         np.ascontiguousarray(vector, dtype=np.float64),
     )
     return result
-
-
-def _projector_inverse(
-    jacobian: FloatArray, J_pinv: FloatArray, damping: float, null_space_damping: float | None
-) -> FloatArray:
-    """The J⁺ used inside N: the task's own when λ_N is None or equal to λ."""
-    if null_space_damping is None or null_space_damping == damping:
-        return J_pinv
-    return damped_pseudo_inverse(jacobian, null_space_damping)
 
 
 def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
@@ -87,200 +103,134 @@ def scale_to_max_abs(vector: FloatArray, limit: float) -> bool:
     return bool(_kernel.scale_to_max_abs(vector, float(limit)))
 
 
-# ----------------------------------------------------------------------------- Eq. (2)
-
-
-def naive_joint_velocity(
+def joint_velocity(
     jacobian: FloatArray,
     twist: FloatArray,
+    reshaping: FloatArray | None = None,
     *,
     damping: float,
-    pseudo_inverse: FloatArray | None = None,
+    null_space_damping: float,
+    qdot_max: float,
 ) -> FloatArray:
-    """q̇ = J⁺ ẋ_cmd (Eq. 2), rad/s. ``pseudo_inverse`` reuses a J⁺ of ``jacobian``."""
-    J_pinv = damped_pseudo_inverse(jacobian, damping) if pseudo_inverse is None else pseudo_inverse
-    result: FloatArray = J_pinv @ np.asarray(twist, dtype=np.float64)
+    """q̇ = J⁺ ẋ + s(N z) of every law (module docstring), rad/s, before the joint limits.
+
+    jacobian (6, n); twist ẋ (6,); reshaping z (n,) or None (naive law: q̇ = J⁺ ẋ);
+    damping λ of J⁺ (Eq. 2) and null_space_damping λ_N of the J⁺ inside N (Eq. 4; equal
+    to λ for the literal reading); qdot_max (rad/s) bounds every joint of s(N z).
+    The controller's cycle computes exactly this (``cycle_kernel.joint_velocity``).
+    """
+    J = np.ascontiguousarray(jacobian, dtype=np.float64)
+    x = np.ascontiguousarray(twist, dtype=np.float64)
+    has_reshaping = reshaping is not None
+    z = np.ascontiguousarray(reshaping if has_reshaping else np.zeros(J.shape[1]), np.float64)
+    task, reshaped = _kernel.joint_velocity(
+        J, x, z, has_reshaping, float(damping), float(null_space_damping), float(qdot_max)
+    )
+    result: FloatArray = task + reshaped
     return result
-
-
-def integrate(q: FloatArray, qdot: FloatArray, cycle_time: float) -> FloatArray:
-    """q_cmd = q̂ + Ts · q̇ (Eq. 2 and 3), rad."""
-    result: FloatArray = q + cycle_time * qdot
-    return result
-
-
-def naive_command(
-    q: FloatArray,
-    jacobian: FloatArray,
-    twist: FloatArray,
-    *,
-    cycle_time: float,
-    damping: float,
-) -> FloatArray:
-    """Eq. (2): q_cmd = q̂ + Ts · J⁺ ẋ_cmd (rad), without any limit."""
-    return integrate(q, naive_joint_velocity(jacobian, twist, damping=damping), cycle_time)
 
 
 # ----------------------------------------------------------------------------- Eq. (3)–(5)
 
 
-def learned_gain(
-    position: FloatArray, record_position: FloatArray, *, w1: float, w2: float, qdot_max: float
-) -> float:
-    """The factor q̇_max · w1 / (‖p*_rec − p‖ + w2) of Eq. (5), rad/s.
-
-    position, record_position: tip positions (m, base frame); w1, w2 in m; q̇_max in rad/s.
-    """
-    distance = math.dist(position.tolist(), record_position.tolist())  # floats: cheap for 3
-    return qdot_max * w1 / (distance + w2)
-
-
-def learned_objective(
+@compiled
+def _learned_descent(
     q: FloatArray,
     position: FloatArray,
     record_q: FloatArray,
     record_position: FloatArray,
-    *,
-    q_range: FloatArray,
-    w1: float,
+    weights: FloatArray,
+    gain_numerator: float,
     w2: float,
-    qdot_max: float,
-) -> float:
-    """f(x, q) of Eq. (5): q̇_max w1 / (‖p*_rec − p‖ + w2) · ‖(q*_rec − q) ⊘ q_range‖² (rad/s)."""
-    e = (record_q - q) / q_range
-    gain = learned_gain(position, record_position, w1=w1, w2=w2, qdot_max=qdot_max)
-    return gain * float(e @ e)
-
-
-def learned_objective_gradient(
-    q: FloatArray,
-    position: FloatArray,
-    record_q: FloatArray,
-    record_position: FloatArray,
-    *,
-    q_range: FloatArray,
-    w1: float,
-    w2: float,
-    qdot_max: float,
-    gradient: str = "normalised",
 ) -> FloatArray:
-    """The gradient of Eq. (5) with x held at x̂ (Eq. 4), shape (n,).
+    """z = g · w ⊙ (q*_rec − q̂), g = (q̇_max w1) / (‖p*_rec − p̂‖ + w2): see LearnedLaw."""
+    dx = record_position[0] - position[0]
+    dy = record_position[1] - position[1]
+    dz = record_position[2] - position[2]
+    gain = gain_numerator / (math.sqrt(dx * dx + dy * dy + dz * dz) + w2)
+    z = np.empty(q.shape[0])
+    for i in range(q.shape[0]):
+        z[i] = gain * weights[i] * (record_q[i] - q[i])
+    return z
 
-    gradient "normalised" (default, method.md "reading, revised"): ∇_u f with
-    u = q ⊘ q_range, = −2 g (q*_rec − q) ⊘ q_range (rad/s); "joint": the literal ∇_q f
-    = −2 g (q*_rec − q) ⊘ q_range² (1/s). g = q̇_max w1 / (‖p*_rec − p̂‖ + w2) does not
-    depend on q because x is held at x̂.
+
+@dataclass(frozen=True)
+class LearnedLaw:
+    """Eq. (3)–(5): the reshaping vector z = −∇f toward the closest record (x held at x̂).
+
+        f(x, q) = q̇_max · w1 / (‖p*_rec − p‖ + w2) · ‖(q*_rec − q) ⊘ q_range‖²
+
+    gradient "normalised" (default, ``docs/method.md`` "reading, revised"): the gradient in
+    the normalised joints u = q ⊘ q_range, z = −∇_u f = g · (2 ⊘ q_range) ⊙ (q*_rec − q̂),
+    a joint velocity (rad/s); "joint": the literal z = −∇_q f = g · (2 ⊘ q_range²) ⊙
+    (q*_rec − q̂) (1/s). g = q̇_max w1 / (‖p*_rec − p̂‖ + w2) does not depend on q because x
+    is held at x̂. The controller then adds s(N z) to the naive J⁺ ẋ (:func:`joint_velocity`).
+
+    q_range: joint ranges q_max − q_min (rad, (n,)); w1, w2 in m; qdot_max in rad/s.
     """
-    gain = learned_gain(position, record_position, w1=w1, w2=w2, qdot_max=qdot_max)
-    if gradient == "normalised":
-        scale = q_range
-    elif gradient == "joint":
-        scale = q_range * q_range
-    else:
-        raise ValueError(f"gradient: expected 'normalised' or 'joint', got {gradient!r}")
-    result: FloatArray = (-2.0 * gain) * (record_q - q) / scale
-    return result
 
+    q_range: FloatArray
+    w1: float
+    w2: float
+    qdot_max: float
+    gradient: str = "normalised"
+    weights: FloatArray = field(init=False, repr=False, compare=False)
 
-def learned_null_space_velocity(
-    q: FloatArray,
-    position: FloatArray,
-    record_q: FloatArray,
-    record_position: FloatArray,
-    *,
-    jacobian: FloatArray,
-    pseudo_inverse: FloatArray,
-    q_range: FloatArray,
-    w1: float,
-    w2: float,
-    qdot_max: float,
-    gradient: str = "normalised",
-) -> FloatArray:
-    """q̇_LRN = −N ∇f (Eq. 4), clipped so that no joint exceeds q̇_max (rad/s).
+    def __post_init__(self) -> None:
+        q_range = np.array(self.q_range, dtype=np.float64)
+        if q_range.ndim != 1 or not (np.isfinite(q_range).all() and (q_range > 0.0).all()):
+            raise ParameterError(f"q_range: expected positive joint ranges, got {q_range}")
+        if self.gradient == "normalised":
+            weights = 2.0 / q_range  # −∇_u f, u = q ⊘ q_range
+        elif self.gradient == "joint":
+            weights = 2.0 / (q_range * q_range)  # −∇_q f
+        else:
+            raise ParameterError(
+                f"learned_gradient: expected one of {list(LEARNED_GRADIENTS)}, "
+                f"got {self.gradient!r}"
+            )
+        for array in (q_range, weights):
+            array.setflags(write=False)
+        object.__setattr__(self, "q_range", q_range)
+        object.__setattr__(self, "weights", weights)
 
-    ∇f as :func:`learned_objective_gradient` (``gradient``: "normalised" or "joint").
-    The clip scales the whole vector (reading: keeps its direction and the null space).
-    """
-    descent = learned_objective_gradient(
-        q,
-        position,
-        record_q,
-        record_position,
-        q_range=q_range,
-        w1=w1,
-        w2=w2,
-        qdot_max=qdot_max,
-        gradient=gradient,
-    )
-    qdot = project_null_space(jacobian, pseudo_inverse, -descent)
-    scale_to_max_abs(qdot, qdot_max)
-    return qdot
+    @classmethod
+    def from_params(cls, params: ControllerParams, q_range: FloatArray) -> LearnedLaw:
+        """The law with the controller's w1, w2, q̇_max and learned_gradient."""
+        return cls(
+            q_range=q_range,
+            w1=params.learned_w1,
+            w2=params.learned_w2,
+            qdot_max=params.qdot_max,
+            gradient=params.learned_gradient,
+        )
 
+    def descent(
+        self,
+        q: FloatArray,
+        position: FloatArray,
+        record_q: FloatArray,
+        record_position: FloatArray,
+    ) -> FloatArray:
+        """z = −∇f at (x̂, q̂) (see the class docstring): a new (n,) array.
 
-def learned_joint_velocity(
-    q: FloatArray,
-    position: FloatArray,
-    jacobian: FloatArray,
-    twist: FloatArray,
-    *,
-    record_q: FloatArray | None,
-    record_position: FloatArray | None,
-    damping: float,
-    q_range: FloatArray,
-    w1: float,
-    w2: float,
-    qdot_max: float,
-    null_space_damping: float | None = None,
-    gradient: str = "normalised",
-) -> FloatArray:
-    """q̇ = J⁺ ẋ_cmd + q̇_LRN (Eq. 3), rad/s; equals the naive law without a record.
-
-    ``null_space_damping`` (λ_N) is the damping of the J⁺ inside N = I − J⁺ J; None uses
-    ``damping`` (the literal reading of the method).
-
-    q, position: current q̂ (rad) and tip position p̂ (m); the record (q*_rec, p*_rec) is the
-    closest one to x̂, e.g. from ``RecordLibrary.closest``.
-    """
-    J_pinv = damped_pseudo_inverse(jacobian, damping)
-    qdot = naive_joint_velocity(jacobian, twist, damping=damping, pseudo_inverse=J_pinv)
-    if record_q is None or record_position is None:
-        return qdot
-    N_pinv = _projector_inverse(jacobian, J_pinv, damping, null_space_damping)
-    return qdot + learned_null_space_velocity(
-        q,
-        position,
-        record_q,
-        record_position,
-        jacobian=jacobian,
-        pseudo_inverse=N_pinv,
-        q_range=q_range,
-        w1=w1,
-        w2=w2,
-        qdot_max=qdot_max,
-        gradient=gradient,
-    )
+        q, position: q̂ (rad) and the tip position p̂ (m); record_q, record_position: the
+        record's q*_rec and p*_rec. float64 arrays (the controller's own state and records;
+        compiled code: one call costs about a microsecond).
+        """
+        z: FloatArray = _learned_descent(
+            q,
+            position,
+            record_q,
+            record_position,
+            self.weights,
+            self.qdot_max * self.w1,
+            self.w2,
+        )
+        return z
 
 
 # ----------------------------------------------------------------------------- null space
-
-
-def elbow_null_space_velocity(
-    force: FloatArray,
-    *,
-    jacobian: FloatArray,
-    pseudo_inverse: FloatArray,
-    elbow_jacobian: FloatArray,
-    gain: float,
-    qdot_max: float,
-) -> FloatArray:
-    """q̇ = c_ns · N · J_elbowᵀ f (reading of the null-space mode), scaled to |q̇_i| ≤ q̇_max.
-
-    force: handle force (N) in the base frame, taken as acting on the elbow; gain c_ns in
-    rad/(N·m·s); elbow_jacobian (3, n) linear, base-aligned.
-    """
-    qdot = project_null_space(jacobian, pseudo_inverse, gain * (elbow_jacobian.T @ force))
-    scale_to_max_abs(qdot, qdot_max)
-    return qdot
 
 
 def pose_error(
@@ -312,7 +262,7 @@ def pose_hold_twist(
 ) -> FloatArray:
     """Feedback twist [K_p e_p; K_o e_o] toward the held pose, each part norm-saturated.
 
-    Gains in 1/s; the result in m/s and rad/s, base frame. Used by the null-space mode.
+    Gains in 1/s; the result in m/s and rad/s, base frame (e: :func:`pose_error`).
     """
     twist = pose_error(position, rotation, hold_position, hold_rotation)
     px, py, pz, ox, oy, oz = twist.tolist()  # plain floats: cheaper than numpy for six
@@ -328,47 +278,56 @@ def pose_hold_twist(
     return twist
 
 
-def null_space_joint_velocity(
-    force: FloatArray,
-    position: FloatArray,
-    rotation: FloatArray,
-    *,
-    jacobian: FloatArray,
-    elbow_jacobian: FloatArray,
-    hold_position: FloatArray,
-    hold_rotation: FloatArray,
-    damping: float,
-    gain: float,
-    qdot_max: float,
-    position_gain: float,
-    orientation_gain: float,
-    max_linear_speed: float,
-    max_angular_speed: float,
-    null_space_damping: float | None = None,
-) -> FloatArray:
-    """Null-space mode: q̇ = c_ns N J_elbowᵀ f (saturated) + J⁺ [K_p e_p; K_o e_o] (rad/s).
+@dataclass(frozen=True)
+class NullSpaceLaw:
+    """Null-space control (reading of ``docs/method.md``): the handle force reshapes the arm
+    as a force on the elbow while the tip holds the pose captured on entering the mode.
 
-    The controller applies the same two terms, with the joint limit on the first one.
-    ``null_space_damping`` as in :func:`learned_joint_velocity`.
+        ẋ = [K_p e_p; K_o e_o] (each part saturated),   z = c_ns J_elbowᵀ R f
+
+    then q̇ = J⁺ ẋ + s(N z) (:func:`joint_velocity`). gain c_ns in rad/(N·m·s);
+    position_gain K_p and orientation_gain K_o in 1/s; speeds in m/s and rad/s;
+    handle_rotation R (3, 3): handle frame → base frame. A force on the tip itself could
+    not reshape the arm: N J_tipᵀ f ≈ 0.
     """
-    J_pinv = damped_pseudo_inverse(jacobian, damping)
-    reshape = elbow_null_space_velocity(
-        force,
-        jacobian=jacobian,
-        pseudo_inverse=_projector_inverse(jacobian, J_pinv, damping, null_space_damping),
-        elbow_jacobian=elbow_jacobian,
-        gain=gain,
-        qdot_max=qdot_max,
-    )
-    hold = pose_hold_twist(
-        position,
-        rotation,
-        hold_position,
-        hold_rotation,
-        position_gain=position_gain,
-        orientation_gain=orientation_gain,
-        max_linear_speed=max_linear_speed,
-        max_angular_speed=max_angular_speed,
-    )
-    result: FloatArray = reshape + J_pinv @ hold
-    return result
+
+    gain: float
+    position_gain: float
+    orientation_gain: float
+    max_linear_speed: float
+    max_angular_speed: float
+    handle_rotation: FloatArray
+
+    @classmethod
+    def from_params(cls, params: ControllerParams) -> NullSpaceLaw:
+        """The law with the controller's null-space gains, speed limits and handle frame."""
+        return cls(
+            gain=params.null_space_gain,
+            position_gain=params.null_space_position_gain,
+            orientation_gain=params.null_space_orientation_gain,
+            max_linear_speed=params.max_linear_speed,
+            max_angular_speed=params.max_angular_speed,
+            handle_rotation=params.handle_rotation,
+        )
+
+    def hold_twist(
+        self, state: KinematicState, hold_position: FloatArray, hold_rotation: FloatArray
+    ) -> FloatArray:
+        """ẋ: the feedback twist from the tip pose of ``state`` toward the held pose."""
+        return pose_hold_twist(
+            state.tip_position,
+            state.tip_rotation,
+            hold_position,
+            hold_rotation,
+            position_gain=self.position_gain,
+            orientation_gain=self.orientation_gain,
+            max_linear_speed=self.max_linear_speed,
+            max_angular_speed=self.max_angular_speed,
+        )
+
+    def reshaping(self, state: KinematicState, wrench: FloatArray) -> FloatArray:
+        """z = c_ns J_elbowᵀ R f: the handle force f (N, handle frame; ``wrench[:3]``) taken
+        in the base frame as a force on the elbow (a new (n,) array)."""
+        force = self.handle_rotation @ wrench[:3]
+        z: FloatArray = self.gain * (state.elbow_jacobian.T @ force)
+        return z
