@@ -40,7 +40,7 @@ import numpy.typing as npt
 from benchlib import Report, Target, print_table, print_targets, summary_us
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.records import RecordLibrary
+from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
 from ltsc_control.resources import resource_path
 from ltsc_ftsensor_sim.sensor.force_profile import ForceProfile

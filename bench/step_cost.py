@@ -9,7 +9,7 @@ task toward the same recorded configuration, on the same URDF and state, with pi
 default configuration and velocity limits, solved by DAQP.
 
 Every library has had ``RecordLibrary.build_index()`` called, as the controller's snapshot
-has: from the crossover (``records._INDEX_MIN_RECORDS``) on, ``closest`` answers through
+has: from the crossover (``record_library._INDEX_MIN_RECORDS``) on, ``closest`` answers through
 the k-d tree, below it by the linear scan. ``closest_<n>`` is that search;
 ``closest_linear_<n>`` the linear scan on the same records (a library without an index),
 side by side; the build time of each index and a check that both give the same index on
@@ -37,10 +37,11 @@ import benchlib
 import numpy as np
 import numpy.typing as npt
 from benchlib import Report, Target, print_table, print_targets, summary_us
-from ltsc_control.core import records as records_module
+from ltsc_control.core import record_library as library_module
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.records import PoseRecord, RecordLibrary
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.robot_model import TIP_FRAME
 from ltsc_control.core.twist import wrench_to_twist_unchecked
 
@@ -107,7 +108,7 @@ def build_indexes(
     """``build_index()`` on every library (median of 3 builds timed) and an agreement check."""
     rng = np.random.default_rng(7)
     queries = [kinematics.compute(Q_START + rng.normal(0.0, 0.3, 7)) for _ in range(50)]
-    figures: dict[str, Any] = {"min_records": records_module._INDEX_MIN_RECORDS, "sizes": {}}
+    figures: dict[str, Any] = {"min_records": library_module._INDEX_MIN_RECORDS, "sizes": {}}
     for n, library in libraries.items():
         builds = []
         for _ in range(3):

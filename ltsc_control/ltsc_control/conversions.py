@@ -1,6 +1,7 @@
 """The one place where core types meet ROS messages and parameters.
 
 Core types (numpy arrays, :class:`~ltsc_control.core.records.PoseRecord`,
+:class:`~ltsc_control.core.record_library.RecordLibrary`,
 :class:`~ltsc_control.core.kinematics.KinematicState`, parameter dataclasses) on one side;
 ltsc_msgs / geometry_msgs / sensor_msgs messages and rcl parameters on the other. Nodes call
 these functions and contain no conversion code of their own. Units are SI, poses in the
@@ -18,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -27,14 +27,10 @@ from sensor_msgs.msg import JointState
 from ltsc_control.core.errors import LtscError, NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import KinematicState
 from ltsc_control.core.params import ParamInfo
-from ltsc_control.core.records import (
-    PoseRecord,
-    RecordLibrary,
-    RecordThresholds,
-    quaternion_to_rotation,
-    rotation_to_quaternion,
-)
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord, RecordThresholds
 from ltsc_control.core.robot_model import BASE_FRAME, JOINT_NAMES
+from ltsc_control.core.rotations import quaternion_to_rotation, quaternion_xyzw
 from ltsc_msgs.msg import ControllerStatus, RecordedPose, RecordedPoseArray
 
 FloatArray = npt.NDArray[np.float64]
@@ -213,11 +209,11 @@ def wrench_from_cdr(data: bytes) -> FloatArray:
 def pose_from_arrays(position: npt.ArrayLike, rotation: npt.ArrayLike) -> Pose:
     """geometry_msgs/Pose of a position (m) and rotation matrix (3, 3)."""
     p = np.asarray(position, dtype=np.float64)
-    x, y, z, w = rotation_to_quaternion(rotation)
+    x, y, z, w = quaternion_xyzw(rotation)
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = float(p[0]), float(p[1]), float(p[2])
     o = pose.orientation
-    o.x, o.y, o.z, o.w = float(x), float(y), float(z), float(w)
+    o.x, o.y, o.z, o.w = x, y, z, w
     return pose
 
 
@@ -233,16 +229,9 @@ def fill_pose_stamped(
         float(p[1]),
         float(p[2]),
     )
-    x, y, z, w = _fast_quaternion(state.tip_rotation)
     o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = x, y, z, w
+    o.x, o.y, o.z, o.w = quaternion_xyzw(state.tip_rotation)  # closed form: no leak (rotations)
     return msg
-
-
-def _fast_quaternion(rotation: FloatArray) -> tuple[float, float, float, float]:
-    """(x, y, z, w), w >= 0, of a rotation matrix via pinocchio (C++: ~10x faster, per cycle)."""
-    x, y, z, w = (float(v) for v in pin.Quaternion(rotation).coeffs())
-    return (x, y, z, w) if w >= 0.0 else (-x, -y, -z, -w)
 
 
 def pose_stamped_from_state(

@@ -40,8 +40,8 @@ from geometry_msgs.msg import WrenchStamped
 from ltsc_control.core.errors import LtscError
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.params import describe
-from ltsc_control.core.records import quaternion_to_rotation
 from ltsc_control.core.robot_model import BASE_FRAME, build_urdf
+from ltsc_control.core.rotations import quaternion_to_rotation
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
 from ltsc_control.resources import resolve_scenario_file
 from rclpy.node import Node

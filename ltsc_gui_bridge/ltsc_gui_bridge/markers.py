@@ -20,8 +20,7 @@ from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
-
-from ltsc_gui_bridge.rotations import rotation_to_xyzw
+from ltsc_control.core.rotations import quaternion_xyzw
 
 FloatArray = npt.NDArray[np.float64]
 RGBA = tuple[float, float, float, float]
@@ -253,7 +252,7 @@ def build_markers(scene: SceneData, *, record_axes_length: float = 0.06) -> list
                 kind=MarkerKind.TRIANGLE_LIST,
                 rgba=TARGET_REACHED_RGBA if reached else TARGET_RGBA,
                 position=_tuple3(scene.target.position),
-                orientation=rotation_to_xyzw(scene.target.rotation),
+                orientation=quaternion_xyzw(scene.target.rotation),
                 points=points,
             )
         )

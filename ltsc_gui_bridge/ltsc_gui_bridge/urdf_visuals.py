@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-
-from ltsc_gui_bridge.rotations import rotation_to_wxyz, rpy_to_rotation
+from ltsc_control.core.rotations import rotation_to_wxyz, rpy_to_rotation
 
 FloatArray = npt.NDArray[np.float64]
 

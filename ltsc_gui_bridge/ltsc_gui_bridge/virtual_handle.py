@@ -18,8 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-
-from ltsc_gui_bridge.rotations import (
+from ltsc_control.core.rotations import (
     rotation_to_wxyz,
     rotation_vector,
     rpy_to_rotation,

@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 import viser
 from ltsc_control.core.errors import LtscError
+from ltsc_control.core.rotations import rotation_to_wxyz
 
 from ltsc_gui_bridge.markers import (
     MODE_NAMES,
@@ -43,7 +44,6 @@ from ltsc_gui_bridge.markers import (
     cone_mesh,
     mode_label,
 )
-from ltsc_gui_bridge.rotations import rotation_to_wxyz
 from ltsc_gui_bridge.urdf_visuals import LinkVisual, UrdfJoint, link_paths, root_link
 from ltsc_gui_bridge.virtual_handle import HandleGrip, HandleSpring
 

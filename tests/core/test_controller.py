@@ -23,7 +23,8 @@ from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.limits import LimitParams
 from ltsc_control.core.params import describe, to_mapping
-from ltsc_control.core.records import PoseRecord, RecordLibrary
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.scenario import load_scenario
 from ltsc_control.core.twist import TwistParams
 from ltsc_control.resources import resource_path
@@ -698,7 +699,7 @@ def test_commands_stay_in_limits_and_finite_for_any_wrench(
 def test_learned_law_uses_the_libraries_k_d_tree_index(kin: RobotKinematics) -> None:
     from unittest import mock
 
-    from ltsc_control.core import records as records_module
+    from ltsc_control.core import record_library as library_module
 
     rng = np.random.default_rng(5)
     q_records = Q0 + rng.normal(0.0, 0.4, (40, 7))
@@ -706,7 +707,7 @@ def test_learned_law_uses_the_libraries_k_d_tree_index(kin: RobotKinematics) -> 
         PoseRecord(s.tip_position, s.tip_rotation, s.q, i)
         for i, s in enumerate(kin.compute(q) for q in np.clip(q_records, kin.q_min, kin.q_max))
     ]
-    with mock.patch.object(records_module, "_INDEX_MIN_RECORDS", 1):
+    with mock.patch.object(library_module, "_INDEX_MIN_RECORDS", 1):
         library = RecordLibrary.from_records(records)
         plain = make(kin, mode=Mode.LEARNED)
         plain.set_records(library)  # not indexed yet: the snapshot builds its own

@@ -12,12 +12,9 @@ from ltsc_control.core.collision import ArmCollisionModel
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.errors import ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.records import (
-    PoseRecord,
-    RecordLibrary,
-    quaternion_to_rotation,
-    rotation_to_quaternion,
-)
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord
+from ltsc_control.core.rotations import quaternion_to_rotation, rotation_to_quaternion
 from ltsc_control.core.scenario import (
     Scenario,
     load_scenario,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from ltsc_control.core.rotations import rpy_to_rotation, wxyz_to_rotation
 from ltsc_gui_bridge.markers import (
     OBSTACLE_COLLISION_RGBA,
     OBSTACLE_RGBA,
@@ -20,7 +21,6 @@ from ltsc_gui_bridge.markers import (
     mode_label,
     status_lines,
 )
-from ltsc_gui_bridge.rotations import rpy_to_rotation, wxyz_to_rotation
 
 ALIVE = StatusView(controller_alive=True, mode=2, recorded_count=3, loop_rate_hz=999.6)
 

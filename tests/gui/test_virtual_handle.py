@@ -1,4 +1,4 @@
-"""The virtual handle's spring (displacement → wrench), its grip state and the rotations."""
+"""The virtual handle's spring (displacement → wrench) and its grip state."""
 
 from __future__ import annotations
 
@@ -6,13 +6,7 @@ import threading
 
 import numpy as np
 import pytest
-from ltsc_gui_bridge.rotations import (
-    rotation_to_wxyz,
-    rotation_to_xyzw,
-    rotation_vector,
-    rpy_to_rotation,
-    wxyz_to_rotation,
-)
+from ltsc_control.core.rotations import rpy_to_rotation
 from ltsc_gui_bridge.virtual_handle import HandleGrip, HandleSpring
 
 REST = (0.3, -0.6, 0.35)
@@ -114,24 +108,3 @@ def test_grip_is_safe_across_threads():
         assert snap.position.shape == (3,) and snap.wxyz.shape == (4,)
     for t in threads:
         t.join()
-
-
-@pytest.mark.parametrize(
-    "rpy", [(0.0, 0.0, 0.0), (0.3, -1.2, 2.5), (np.pi, 0.0, 0.0), (0.0, np.pi / 2, 0.1)]
-)
-def test_rotation_conversions_round_trip(rpy):
-    R = rpy_to_rotation(rpy)
-    assert pytest.approx(np.eye(3), abs=1e-12) == R @ R.T
-    assert wxyz_to_rotation(rotation_to_wxyz(R)) == pytest.approx(R, abs=1e-12)
-    x, y, z, w = rotation_to_xyzw(R)
-    assert wxyz_to_rotation((w, x, y, z)) == pytest.approx(R, abs=1e-12)
-    v = rotation_vector(R)
-    angle = np.linalg.norm(v)
-    assert angle <= np.pi + 1e-12
-    assert np.cos(angle) == pytest.approx((np.trace(R) - 1) / 2, abs=1e-9)
-
-
-def test_rpy_matches_urdf_convention():
-    # URDF: R = Rz(yaw) Ry(pitch) Rx(roll); a yaw of 90° maps x to y
-    assert rpy_to_rotation((0.0, 0.0, np.pi / 2)) @ [1.0, 0.0, 0.0] == pytest.approx([0, 1, 0])
-    assert rpy_to_rotation((np.pi / 2, 0.0, 0.0)) @ [0.0, 1.0, 0.0] == pytest.approx([0, 0, 1])

@@ -10,8 +10,10 @@ from ltsc_control.core.controller import ControllerParams
 from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.params import describe
-from ltsc_control.core.records import PoseRecord, RecordLibrary, quaternion_to_rotation
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.robot_model import JOINT_NAMES
+from ltsc_control.core.rotations import quaternion_to_rotation
 from ltsc_control.nodes.controller_node import ControllerNodeParams
 from rcl_interfaces.msg import ParameterType
 
@@ -128,9 +130,10 @@ def test_every_parameter_has_a_typed_descriptor_with_its_unit() -> None:
     assert "m/s" in limits
 
 
-def test_ee_pose_quaternion_matches_the_records_convention() -> None:
+def test_ee_pose_quaternion_is_the_tip_rotation_with_w_positive() -> None:
+    """The (x, y, z, w) of ee_pose against scipy's, with the records' convention w >= 0."""
     from geometry_msgs.msg import PoseStamped
-    from ltsc_control.core.records import rotation_to_quaternion
+    from scipy.spatial.transform import Rotation
 
     kinematics = RobotKinematics.from_variant()
     rng = np.random.default_rng(3)
@@ -138,5 +141,30 @@ def test_ee_pose_quaternion_matches_the_records_convention() -> None:
         state = kinematics.compute(rng.uniform(-2.0, 2.0, 7))
         msg = cv.fill_pose_stamped(PoseStamped(), state, cv.time_from_ns(0))
         o = msg.pose.orientation
-        expected = rotation_to_quaternion(state.tip_rotation)
+        expected = Rotation.from_matrix(state.tip_rotation).as_quat()
+        expected = expected if expected[3] >= 0 else -expected
         np.testing.assert_allclose([o.x, o.y, o.z, o.w], expected, atol=1e-12)
+
+
+def test_filling_ee_pose_at_250_hz_does_not_grow_memory() -> None:
+    """The controller's ee_pose path (fill_pose_stamped into one reused message), 2·10⁵
+    times (13 min at 250 Hz): the process's resident memory stays flat. With pinocchio's
+    Quaternion(R) it grew by ~80 B a call (16 MB here)."""
+    import gc
+
+    from geometry_msgs.msg import PoseStamped
+
+    def resident_bytes() -> int:
+        with open("/proc/self/statm", encoding="ascii") as statm:
+            return int(statm.read().split()[1]) * 4096
+
+    state = RobotKinematics.from_variant().compute([0.1, 0.5, -0.2, -1.2, 0.3, 0.8, 0.0])
+    msg, stamp = PoseStamped(), cv.time_from_ns(1)
+    for _ in range(10_000):
+        cv.fill_pose_stamped(msg, state, stamp)
+    gc.collect()
+    before = resident_bytes()
+    for _ in range(200_000):
+        cv.fill_pose_stamped(msg, state, stamp)
+    gc.collect()
+    assert resident_bytes() - before < 2_000_000

@@ -14,7 +14,7 @@ from ltsc_control.core.collision import ArmCollisionModel
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.params import from_mapping
-from ltsc_control.core.records import RecordLibrary
+from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.scenario import load_scenario, target_reached
 from ltsc_ftsensor_sim.sensor.force_profile import ForceProfile
 from ltsc_ftsensor_sim.sensor.median_filter import MovingMedianFilter

@@ -42,7 +42,8 @@ from ltsc_control.core.limits import (
     limit_workspace_velocity,
 )
 from ltsc_control.core.params import param, validate_fields
-from ltsc_control.core.records import PoseRecord, RecordLibrary
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
 from ltsc_control.core.twist import TwistParams, wrench_to_twist_unchecked
 

@@ -35,10 +35,10 @@ import numpy.typing as npt
 import yaml
 
 from ltsc_control.core.collision import ArmCollisionModel, Obstacle
-from ltsc_control.core.errors import LtscError, ScenarioError
+from ltsc_control.core.errors import LtscError, ParameterError, ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.records import quaternion_to_rotation
 from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
+from ltsc_control.core.rotations import quaternion_to_rotation, unit_quaternion
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -224,10 +224,10 @@ def scenario_from_dict(data: Any, *, source: str = "scenario", default_name: str
             "target.position", f"is {np.linalg.norm(position):.2f} m from the base, out of reach"
         )
     quaternion = _vector(target["orientation"], 4, "target.orientation", fail, "quaternion x y z w")
-    norm = float(np.linalg.norm(quaternion))
-    if norm < 1e-9:
-        raise fail("target.orientation", "zero quaternion has no orientation")
-    quaternion = quaternion / norm
+    try:
+        quaternion = unit_quaternion(quaternion, name="target.orientation")
+    except ParameterError:
+        raise fail("target.orientation", "zero quaternion has no orientation") from None
     position_tolerance = _number(
         target.get("position_tolerance", DEFAULT_POSITION_TOLERANCE),
         "target.position_tolerance",

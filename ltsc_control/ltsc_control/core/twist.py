@@ -15,10 +15,10 @@ from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 
 from ltsc_control.core.errors import NonFiniteInputError
 from ltsc_control.core.params import param, validate_fields
+from ltsc_control.core.rotations import rpy_to_rotation
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -83,8 +83,7 @@ class TwistParams:
     @cached_property
     def handle_rotation(self) -> FloatArray:
         """Rotation (3, 3) from the handle frame to the base frame (read-only)."""
-        r, p, y = self.handle_rotation_rpy
-        rotation = np.array(pin.rpy.rpyToMatrix(r, p, y), dtype=np.float64)
+        rotation = rpy_to_rotation(self.handle_rotation_rpy)
         rotation.setflags(write=False)
         return rotation
 

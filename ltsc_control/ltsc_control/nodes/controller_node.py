@@ -64,7 +64,8 @@ from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceContr
 from ltsc_control.core.errors import LtscError, ParameterError, ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.params import param, validate_fields
-from ltsc_control.core.records import RecordLibrary, RecordThresholds
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import RecordThresholds
 from ltsc_control.core.robot_model import JOINT_NAMES
 from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node

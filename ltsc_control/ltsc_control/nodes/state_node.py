@@ -25,8 +25,10 @@ from std_srvs.srv import Trigger
 
 from ltsc_control.conversions import library_to_msg, record_from_msg
 from ltsc_control.core.errors import LibraryFileError, LtscError
+from ltsc_control.core.library_file import load_library, save_library
 from ltsc_control.core.params import param, validate_fields
-from ltsc_control.core.records import RecordLibrary, RecordThresholds
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import RecordThresholds
 from ltsc_control.core.robot_model import DEFAULT_VARIANT, JOINT_NAMES, VARIANTS
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
 from ltsc_msgs.msg import RecordedPoseArray
@@ -124,7 +126,7 @@ class StateNode(LtscNode):
         )
 
     def _read(self, path: Path) -> RecordLibrary:
-        return RecordLibrary.load(
+        return load_library(
             path,
             joint_names=JOINT_NAMES,
             robot_variant=self._settings.get(StateNodeParams).robot_variant,
@@ -166,7 +168,7 @@ class StateNode(LtscNode):
 
     def _save_to(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._library.save(path)
+        save_library(self._library, path)
 
     def _publish(self) -> None:
         self._publisher.publish(library_to_msg(self._library, self.get_clock().now().to_msg()))
