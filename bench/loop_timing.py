@@ -50,10 +50,10 @@ import benchlib
 import numpy as np
 from benchgraph import Child, CpuMeter, RosSession, StampRecorder
 from benchlib import Report, Target, print_table, print_targets
+from ltsc_control.cli.launch import graph
 from ltsc_control.resources import resource_path
 
 NAMESPACE = "ltsc_bench"
-GRAPH_NODES = ("ftsensor_sim", "controller", "state", "gui_bridge")
 START_TIMEOUT = 90.0  # s: first start of four interpreters on a busy 2-core machine
 WARM_UP_CYCLES = 2000
 #: The controller node's defaults (controller.yaml): SCHED_FIFO 10 for the loop thread,
@@ -318,7 +318,7 @@ def run_graph(
             lambda: status.cycles >= WARM_UP_CYCLES, START_TIMEOUT, "2000 controller cycles"
         )
         pids = graph_pids(launcher)
-        missing = [n for n in GRAPH_NODES if n not in pids]
+        missing = [n.name for n in graph() if n.name not in pids]
         pids["bench (this process)"] = os.getpid()
         status.enabled = True
         threads = benchgraph.ThreadCpuMeter(pids.get("controller", 0))

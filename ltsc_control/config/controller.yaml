@@ -1,5 +1,5 @@
 # controller_node: every parameter with its default (declared once in the dataclasses
-# named below; a test checks that the file and the declarations agree).
+# named below; `ltsc params defaults` writes this file, a test checks it).
 #   ros2 run ltsc_control controller_node --ros-args --params-file controller.yaml
 # '/**/controller' matches the node in any namespace (ltsc launch uses /ltsc).
 /**/controller:
@@ -37,9 +37,12 @@
     # roll, pitch, yaw of the handle (sensor) frame in the base frame [rad]; [f; τ]_base =
     # blockdiag(R, R) [f; τ]_handle
     handle_rotation_rpy: [0.0, 0.0, 0.0]
-    # which KUKA LBR iiwa the kinematics are built for
+    # which KUKA LBR iiwa: the controller's kinematics, the URDF the GUI bridge publishes on
+    # robot_description and draws, the robot the pose library belongs to (a library file for
+    # another variant is refused) (read-only: set at start-up)
     robot_variant: iiwa14_r820
-    # rigid endoscope length, flange to the controlled tip frame [m]
+    # rigid endoscope length, flange to the controlled tip frame [m] (read-only: set at
+    # start-up)
     endoscope_length: 0.3
     # Ts, control period (ideal tracking integrates q̇ over it) [s]; Eq. (2)-(3): q_cmd = q̂
     # + Ts q̇
@@ -80,13 +83,15 @@
     # too close if ||I - R_a^T R_b||_F is below this (0.73 ~ 30 deg) [1 (Frobenius norm)];
     # Eq. (1)
     rotation_threshold: 0.73
+    # --- ScenarioParams (ltsc_control.core.scenario)
+    # scenario YAML: target pose, obstacles, initial configuration (the controller's
+    # target_reached / in_collision and start, the GUI's scene); package://<pkg>/<path> is
+    # looked up in the package; empty: none
+    scenario_file: package://ltsc_control/scenarios/paper.yaml
     # --- ControllerNodeParams (ltsc_control.nodes.controller_node)
     # q̂ at start when no scenario is loaded (the scenario's initial configuration
-    # otherwise) [rad]
+    # otherwise) [rad] (read-only: set at start-up)
     initial_configuration: [0.0, 0.5236, 0.0, -1.5708, 0.0, 1.0472, 0.0]
-    # scenario YAML for target_reached / in_collision and the initial configuration;
-    # package://<pkg>/<path> is looked up in the package; empty: none
-    scenario_file: package://ltsc_control/scenarios/paper.yaml
     # watchdog: no fresh finite handle/wrench for this long -> zero twist, input_stale [s]
     wrench_timeout: 0.05
     # rate of ee_pose (tip pose); at or above the loop rate: every cycle (joint_states
@@ -94,20 +99,22 @@
     ee_pose_rate: 250.0
     # rate of status (ControllerStatus) [Hz]
     status_rate: 100.0
-    # window of the loop statistics in status (rate, p50/p99/max period) [s]
+    # window of the loop statistics in status (rate, p50/p99/max period) [s] (read-only: set
+    # at start-up)
     stats_window: 1.0
     # a loop period longer than this counts as an overrun [s]
     overrun_threshold: 0.0015
     # SCHED_FIFO priority of the control thread; 0: normal scheduling. If the system refuses
-    # it the node warns and carries on
+    # it the node warns and carries on (read-only: set at start-up)
     realtime_priority: 10
     # Python's thread switch interval (sys.setswitchinterval), so the loop thread gets the
-    # GIL promptly; 0: leave Python's default (0.005 s) [s]
+    # GIL promptly; 0: leave Python's default (0.005 s) [s] (read-only: set at start-up)
     switch_interval: 0.0002
     # executor for subscriptions and services: events (rclpy.experimental.EventsExecutor,
-    # lower CPU) or single_threaded
+    # lower CPU) or single_threaded (read-only: set at start-up)
     executor: events
     # how long record_pose waits for the state node's state/add_record reply [s]
     state_service_timeout: 2.0
     # publish the URDF on robot_description (latched); normally the GUI bridge does it
+    # (read-only: set at start-up)
     publish_robot_description: false

@@ -1,7 +1,9 @@
 """The ltsc node graph on a ROS 2 Jazzy install: ``ros2 launch ltsc_control ltsc.launch.py``.
 
-The same four nodes, parameter files and options as ``ltsc launch`` (which is what this
-repository's wheels-only environment uses, as it has no launch_ros):
+The same nodes, parameter files and options as ``ltsc launch`` (which is what this
+repository's wheels-only environment uses, as it has no launch_ros), read from the same
+place: each node module's ``DESCRIPTION`` (``ltsc_control.cli.launch.graph``) and the same
+option-to-parameter rule (``launch_overrides``):
 
     ros2 launch ltsc_control ltsc.launch.py namespace:=ltsc \
         scenario:=/path/scenario.yaml input_source:=profile profile:=/path/profile.yaml gui:=true
@@ -18,16 +20,7 @@ from launch import LaunchContext, LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-# (package, executable, node name, defaults YAML in the package's share folder)
-GRAPH = (
-    ("ltsc_ftsensor_sim", "ftsensor_sim_node", "ftsensor_sim", "config/ftsensor_sim.yaml"),
-    ("ltsc_control", "controller_node", "controller", "config/controller.yaml"),
-    ("ltsc_control", "state_node", "state", "config/state.yaml"),
-    ("ltsc_gui_bridge", "gui_bridge_node", "gui_bridge", "config/gui_bridge.yaml"),
-)
-SCENARIO_NODES = ("controller", "gui_bridge")  # nodes with a scenario_file parameter
-HANDLE_NODE = "ftsensor_sim"  # takes input_source and profile_file
+from ltsc_control.cli.launch import GUI_NODE, graph, input_sources, launch_overrides
 
 
 def _nodes(context: LaunchContext) -> list[Node]:
@@ -37,26 +30,24 @@ def _nodes(context: LaunchContext) -> list[Node]:
     profile = LaunchConfiguration("profile").perform(context)
     gui = LaunchConfiguration("gui").perform(context).lower() in ("true", "1", "yes")
     nodes = []
-    for package, executable, name, params_file in GRAPH:
-        if name == "gui_bridge" and not gui:
+    for description in graph():
+        if description.name == GUI_NODE and not gui:
             continue
         parameters: list[str | dict[str, str]] = [
-            os.path.join(get_package_share_directory(package), params_file)
+            os.path.join(
+                get_package_share_directory(description.package), description.defaults_file
+            )
         ]
-        overrides = {}
-        if scenario and name in SCENARIO_NODES:
-            overrides["scenario_file"] = scenario
-        if name == HANDLE_NODE and input_source:
-            overrides["input_source"] = input_source
-        if name == HANDLE_NODE and profile:
-            overrides["profile_file"] = profile
+        overrides = launch_overrides(
+            description, scenario=scenario, input_source=input_source, profile=profile
+        )
         if overrides:
-            parameters.append(overrides)
+            parameters.append(dict(overrides))
         nodes.append(
             Node(
-                package=package,
-                executable=executable,
-                name=name,
+                package=description.package,
+                executable=description.executable,
+                name=description.name,
                 namespace=namespace,
                 parameters=parameters,
                 output="screen",
@@ -76,12 +67,12 @@ def generate_launch_description() -> LaunchDescription:
             DeclareLaunchArgument(
                 "input_source",
                 default_value="",
-                description="handle input: zero, profile or topic (empty: the YAML's)",
+                description=f"handle input: {', '.join(input_sources())} (empty: the YAML's)",
             ),
             DeclareLaunchArgument(
                 "profile", default_value="", description="force profile for input_source profile"
             ),
-            DeclareLaunchArgument("gui", default_value="true", description="start gui_bridge"),
+            DeclareLaunchArgument("gui", default_value="true", description=f"start {GUI_NODE}"),
             OpaqueFunction(function=_nodes),
         ]
     )

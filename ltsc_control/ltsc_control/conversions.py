@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 
 from ltsc_control.core.errors import LtscError, NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import KinematicState
+from ltsc_control.core.modes import Mode
 from ltsc_control.core.params import ParamInfo
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import PoseRecord, RecordThresholds
@@ -84,20 +85,6 @@ def parameter_type_name(parameter_type_id: int) -> str:
     return _TYPE_NAMES.get(parameter_type_id, f"type {parameter_type_id}")
 
 
-def _constraints(info: ParamInfo) -> str:
-    parts = []
-    unit = f" {info.unit}" if info.unit else ""
-    if info.minimum is not None:
-        parts.append(f"{'>' if info.exclusive_minimum else '>='} {info.minimum:g}{unit}")
-    if info.maximum is not None:
-        parts.append(f"<= {info.maximum:g}{unit}")
-    if info.length is not None:
-        parts.append(f"{info.length} values")
-    if info.choices is not None:
-        parts.append("one of " + ", ".join(str(c) for c in info.choices))
-    return "; ".join(parts)
-
-
 def parameter_descriptor(info: ParamInfo, *, read_only: bool = False) -> ParameterDescriptor:
     """A ParameterDescriptor whose description carries the unit and the paper equation."""
     text = info.description
@@ -109,7 +96,7 @@ def parameter_descriptor(info: ParamInfo, *, read_only: bool = False) -> Paramet
         name=info.name,
         type=parameter_type(info),
         description=text,
-        additional_constraints=_constraints(info),
+        additional_constraints=info.bounds(with_unit=True),
         read_only=read_only,
     )
 
@@ -404,7 +391,7 @@ def fill_status(
     msg.header.stamp = stamp
     msg.header.frame_id = BASE_FRAME
     msg.mode = int(flags.mode)
-    msg.task_space = int(flags.mode) != ControllerStatus.NULL_SPACE
+    msg.task_space = int(flags.mode) != Mode.NULL_SPACE
     msg.joint_limit = bool(flags.joint_limit)
     msg.workspace_limit = bool(flags.workspace_limit)
     msg.null_space_limit = bool(flags.null_space_limit)

@@ -48,8 +48,9 @@ import numpy as np
 import numpy.typing as npt
 from geometry_msgs.msg import WrenchStamped
 from ltsc_control.conversions import time_from_ns, wrench_from_msg
-from ltsc_control.core.params import describe
+from ltsc_control.core.modes import Mode
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -71,8 +72,14 @@ from ltsc_msgs.srv import PressButton, RecordPose, SetMode
 
 FloatArray = npt.NDArray[np.float64]
 
-NODE_NAME = "ftsensor_sim"
-PARAMETER_CLASSES = (FtSensorSimParams, Mini45Params, MedianFilterParams)
+_PARAMETER_CLASSES = (FtSensorSimParams, Mini45Params, MedianFilterParams)
+DESCRIPTION = NodeDescription(
+    name="ftsensor_sim",
+    package="ltsc_ftsensor_sim",
+    executable="ftsensor_sim_node",
+    parameter_classes=_PARAMETER_CLASSES,
+    read_only=parameter_names(*_PARAMETER_CLASSES),  # all: the sensor loop reads them once
+)
 
 WRENCH_QOS = qos_profile_sensor_data  # both wrench streams; the controller subscribes alike
 APPLIED_QOS = QoSProfile(
@@ -87,11 +94,6 @@ BUTTONS_QOS = QoSProfile(
 
 RED, GREEN = PressButton.Request.RED, PressButton.Request.GREEN
 BUTTON_NAMES = {RED: "red", GREEN: "green"}
-MODE_NUMBERS = {
-    "null_space": SetMode.Request.NULL_SPACE,
-    "naive": SetMode.Request.NAIVE,
-    "learned": SetMode.Request.LEARNED,
-}
 READY_POLL = 0.01  # s between looks for a controller service that is not there yet
 STATISTICS_WINDOW = 1000  # sensor periods in the loop statistics (1 s at 1 kHz)
 GIL_SWITCH_INTERVAL = 1e-4  # s: the sensor loop gets the GIL back within 0.1 ms, not 5 ms
@@ -130,12 +132,11 @@ class _Forward:
 class FtSensorSimNode(LtscNode):
     """The handle: sensor loop, button service and forwarding (see the module docstring)."""
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        names = [info.name for cls in PARAMETER_CLASSES for info in describe(cls)]
-        self._settings = DataclassParameters(self, PARAMETER_CLASSES, read_only=names)
+        super().__init__(DESCRIPTION.name)
+        self._settings = DataclassParameters.of(self, DESCRIPTION)
         self._params = self._settings.get(FtSensorSimParams)
         sensor = self._settings.get(Mini45Params)
         self._profile = (
@@ -414,7 +415,7 @@ class FtSensorSimNode(LtscNode):
             button = RED if event.value == "red" else GREEN
             return _Forward(what=f"profile {event.value} button at {event.t:g} s", button=button)
         return _Forward(
-            what=f"profile mode {event.value} at {event.t:g} s", mode=MODE_NUMBERS[event.value]
+            what=f"profile mode {event.value} at {event.t:g} s", mode=int(Mode.parse(event.value))
         )
 
     # -- shutdown ---------------------------------------------------------------------------
@@ -453,7 +454,7 @@ def main(args: list[str] | None = None) -> int:
         nodes.append(node)
         return node
 
-    factory.NODE_NAME = NODE_NAME  # type: ignore[attr-defined]  # named in start-up errors
+    factory.DESCRIPTION = DESCRIPTION  # type: ignore[attr-defined]  # named in start-up errors
     status = run_node(factory, args)
     if status == 0 and nodes and nodes[0].failure is not None:
         return 1

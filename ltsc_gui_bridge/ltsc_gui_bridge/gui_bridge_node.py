@@ -39,10 +39,11 @@ import rclpy
 from geometry_msgs.msg import WrenchStamped
 from ltsc_control.core.errors import LtscError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.params import describe
-from ltsc_control.core.robot_model import BASE_FRAME, build_urdf
+from ltsc_control.core.robot_model import BASE_FRAME, RobotParams, build_urdf
 from ltsc_control.core.rotations import quaternion_to_rotation
+from ltsc_control.core.scenario import ScenarioParams
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.resources import resolve_scenario_file
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -53,7 +54,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ltsc_gui_bridge.marker_conversions import MarkerArrayBuilder, status_view_from_messages
 from ltsc_gui_bridge.markers import SceneData, StatusView, TipTrail, build_markers
-from ltsc_gui_bridge.params import NODE_NAME, GuiBridgeParams
+from ltsc_gui_bridge.params import GuiBridgeParams
 from ltsc_gui_bridge.scenario_view import ScenarioView, load_scenario_view
 from ltsc_gui_bridge.urdf_visuals import parse_joints, parse_link_visuals
 from ltsc_gui_bridge.virtual_handle import HandleSpring
@@ -89,11 +90,19 @@ class _PendingCall:
     on_answer: Callable[[Any], None]
 
 
-def declare_parameters(node: Node) -> GuiBridgeParams:
-    """Declare every GuiBridgeParams field (read at start only) and validate the values."""
-    names = [info.name for info in describe(GuiBridgeParams)]
-    parameters = DataclassParameters(node, [GuiBridgeParams], read_only=names)
-    return parameters.get(GuiBridgeParams)
+_PARAMETER_CLASSES = (RobotParams, ScenarioParams, GuiBridgeParams)
+DESCRIPTION = NodeDescription(
+    name="gui_bridge",
+    package="ltsc_gui_bridge",
+    executable="gui_bridge_node",
+    parameter_classes=_PARAMETER_CLASSES,
+    read_only=parameter_names(*_PARAMETER_CLASSES),  # all: read once at start
+)
+
+
+def declare_parameters(node: Node) -> DataclassParameters:
+    """Declare the bridge's parameters (DESCRIPTION: read at start only) and validate them."""
+    return DataclassParameters.of(node, DESCRIPTION)
 
 
 def _take_latest(subscription: Any) -> Any | None:
@@ -110,19 +119,21 @@ def _take_latest(subscription: Any) -> Any | None:
 class GuiBridgeNode(LtscNode):
     """Message plumbing between the graph, the marker builder and the browser GUI."""
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.params = declare_parameters(self)
-        p = self.params
-        urdf = build_urdf(p.robot_variant, endoscope_length=p.endoscope_length)
+        super().__init__(DESCRIPTION.name)
+        settings = declare_parameters(self)
+        self.params = p = settings.get(GuiBridgeParams)
+        self._default_scenario = settings.get(ScenarioParams).scenario_file
+        robot = settings.get(RobotParams)
+        urdf = build_urdf(robot.robot_variant, endoscope_length=robot.endoscope_length)
         self._kinematics = RobotKinematics.from_urdf(urdf)
         self._joint_index = {name: i for i, name in enumerate(self._kinematics.joint_names)}
         self._q: np.ndarray | None = None
         self._marker_builder = MarkerArrayBuilder(BASE_FRAME)
         self._trail = TipTrail(p.trail_length, p.trail_min_step, p.trail_max_jump)
-        self._scenario = self._load_scenario(p.scenario_file, fatal=True)
+        self._scenario = self._load_scenario(self._default_scenario, fatal=True)
         self._records: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
         self._status: ControllerStatus | None = None
         self._status_time = -math.inf
@@ -352,7 +363,7 @@ class GuiBridgeNode(LtscNode):
         if not response.success:
             return False, response.message
         # the controller loaded it: draw the same file (or none, for an empty value)
-        self._scenario = self._load_scenario(requested or self.params.scenario_file, fatal=False)
+        self._scenario = self._load_scenario(requested or self._default_scenario, fatal=False)
         self._trail.clear()
         return True, f"scenario {response.name!r} loaded" + (
             f" ({response.message})" if response.message else ""

@@ -20,6 +20,7 @@ from enum import Enum
 
 import numpy as np
 import numpy.typing as npt
+from ltsc_control.core.modes import Mode
 from ltsc_control.core.rotations import quaternion_xyzw
 
 FloatArray = npt.NDArray[np.float64]
@@ -45,15 +46,14 @@ TEXT_HEIGHT = 0.05  # m, RViz text size
 TRAIL_WIDTH = 0.004  # m
 RECORD_AXES_WIDTH = 0.006  # m
 
-MODE_NAMES = {0: "null space", 1: "naive", 2: "learned"}
+MODE_NAMES = {int(mode): mode.label for mode in Mode}  # 0: "null space", 1: "naive", ...
 
 
 def mode_label(mode: int) -> str:
     """``null space control``, ``naive task space control`` or ``learned task space control``."""
-    name = MODE_NAMES.get(mode)
-    if name is None:
+    if mode not in MODE_NAMES:
         return f"unknown mode {mode}"
-    return "null space control" if mode == 0 else f"{name} task space control"
+    return Mode(mode).control_label
 
 
 class MarkerKind(Enum):

@@ -1,18 +1,16 @@
-"""Parameters of the GUI bridge, declared once (defaults, units, bounds).
+"""Parameters of the GUI bridge itself, declared once (defaults, units, bounds).
 
-The node declares them from :class:`GuiBridgeParams`; ``config/gui_bridge.yaml`` lists the
-same defaults (``python -m ltsc_gui_bridge.params`` rewrites it; a test checks both agree).
+The node declares them with the shared ``RobotParams`` and ``ScenarioParams`` (see
+``gui_bridge_node.DESCRIPTION``); ``config/gui_bridge.yaml`` lists every default
+(``ltsc params defaults`` writes it; a test checks they agree). No rclpy here.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 from ltsc_control.core.params import param, validate_fields
-from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
 
 _TWO_PI = 2.0 * math.pi
 
@@ -21,27 +19,6 @@ _TWO_PI = 2.0 * math.pi
 class GuiBridgeParams:
     """What the bridge shows, where it serves the page, and how the virtual handle pushes."""
 
-    robot_variant: str = param(
-        DEFAULT_VARIANT,
-        unit="",
-        description="iiwa variant whose URDF is published on robot_description and drawn "
-        "(must match the controller's)",
-        choices=sorted(VARIANTS),
-    )
-    endoscope_length: float = param(
-        0.3,
-        unit="m",
-        description="rigid endoscope length, flange to tip (must match the controller's)",
-        minimum=0.0,
-        exclusive_minimum=True,
-        maximum=1.0,
-    )
-    scenario_file: str = param(
-        "package://ltsc_control/scenarios/paper.yaml",  # the controller's default too
-        unit="",
-        description="scenario YAML whose obstacles and target are drawn (the controller's "
-        "scenario_file); package://<pkg>/<path> is looked up in the package; empty: none",
-    )
     visualization_rate: float = param(
         30.0,
         unit="Hz",
@@ -172,31 +149,3 @@ class GuiBridgeParams:
 
     def __post_init__(self) -> None:
         validate_fields(self)
-
-
-NODE_NAME = "gui_bridge"
-CONFIG_FILE = Path(__file__).resolve().parents[1] / "config" / "gui_bridge.yaml"
-
-
-def render_defaults_yaml() -> str:
-    """The defaults file: one commented key per parameter, ``/**/gui_bridge`` node key."""
-    from ltsc_control.nodes.params_yaml import render
-
-    return render(NODE_NAME, [GuiBridgeParams], "gui_bridge_node", package="ltsc_gui_bridge")
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Rewrite config/gui_bridge.yaml from the declarations."""
-    parser = argparse.ArgumentParser(description=main.__doc__)
-    parser.add_argument("--output", type=Path, default=CONFIG_FILE)
-    args = parser.parse_args(argv)
-    # Imported by name: run as ``python -m`` this module is __main__, the classes are not.
-    from ltsc_gui_bridge.params import render_defaults_yaml as render_file
-
-    args.output.write_text(render_file(), encoding="utf-8")
-    print(f"wrote {args.output}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

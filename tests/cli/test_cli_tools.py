@@ -141,10 +141,10 @@ def test_node_arguments_carry_namespace_files_and_overrides_last(tmp_path: Path)
 
 
 def test_every_graph_node_has_an_executable_and_its_defaults_file() -> None:
-    for node in graph.GRAPH:
+    for node in graph.graph():
         assert find_executable(node.package, node.executable).entry_point
-        assert (ROOT / node.package / node.params_file).is_file(), node.params_file
-        assert graph.defaults_file(node) == ROOT / node.package / node.params_file
+        assert (ROOT / node.package / node.defaults_file).is_file(), node.defaults_file
+        assert graph.defaults_file(node) == ROOT / node.package / node.defaults_file
 
 
 def test_parser_knows_every_command() -> None:

@@ -24,9 +24,8 @@ from typing import Any
 import numpy as np
 import pytest
 from gui_page import PAGE_TIMEOUT, canvas_box, free_port, project
-from ltsc_control.core.robot_model import build_urdf
+from ltsc_control.core.robot_model import RobotParams, build_urdf
 from ltsc_control.core.scenario import load_scenario
-from ltsc_gui_bridge.params import CONFIG_FILE as GUI_CONFIG
 from ltsc_gui_bridge.params import GuiBridgeParams
 from ros_graph import CONFIG_DIR, RosGraph, wait_until
 
@@ -35,6 +34,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.browser]
 ROOT = Path(__file__).resolve().parents[2]
 IMAGES = Path(os.environ.get("LTSC_SCREENSHOT_DIR") or ROOT / "build" / "screenshots")
 SIM_CONFIG = ROOT / "ltsc_ftsensor_sim" / "config" / "ftsensor_sim.yaml"
+GUI_CONFIG = ROOT / "ltsc_gui_bridge" / "config" / "gui_bridge.yaml"
 PAPER = load_scenario(ROOT / "ltsc_control" / "scenarios" / "paper.yaml")
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 NAIVE, NULL_SPACE, LEARNED = 1, 0, 2
@@ -191,7 +191,8 @@ def fresh(session: Session) -> Session:
 
 def test_robot_description_is_the_variants_urdf_latched(session: Session) -> None:
     msg = wait_until(lambda: session.description.latest, 20.0, "robot_description")
-    assert msg.data == build_urdf(GUI.robot_variant, endoscope_length=GUI.endoscope_length)
+    robot = RobotParams()
+    assert msg.data == build_urdf(robot.robot_variant, endoscope_length=robot.endoscope_length)
 
 
 def _colliding_configuration() -> np.ndarray:

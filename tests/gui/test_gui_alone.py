@@ -8,13 +8,13 @@ The graph is the bridge alone; the test plays the handle simulator: it subscribe
 from __future__ import annotations
 
 import threading
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from gui_page import PAGE_TIMEOUT, canvas_box, free_port, project
 from ltsc_gui_bridge.gui_bridge_node import RELEASE_ZEROS
-from ltsc_gui_bridge.params import CONFIG_FILE as GUI_CONFIG
 from ltsc_gui_bridge.params import GuiBridgeParams
 from ros_graph import RosGraph, wait_until
 
@@ -22,6 +22,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.browser]
 
 SERVICE_TIMEOUT = 1.5  # s, the bridge's service_timeout in this module
 GUI = GuiBridgeParams()
+GUI_CONFIG = Path(__file__).resolve().parents[2] / "ltsc_gui_bridge" / "config" / "gui_bridge.yaml"
 
 
 class SilentPress:

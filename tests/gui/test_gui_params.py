@@ -1,52 +1,36 @@
-"""gui_bridge.yaml lists every declared default, and rcl applies it to the node in any namespace."""
+"""The GUI bridge's parameters: the shared groups, bad values refused, and the defaults file
+reaching the node in any namespace (the file itself: tests/nodes/test_params_yaml.py)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 import yaml
+from ltsc_control.cli.params_dump import defaults_path
 from ltsc_control.core.errors import ParameterError
-from ltsc_control.core.params import from_mapping, to_mapping
-from ltsc_gui_bridge.params import CONFIG_FILE, GuiBridgeParams, render_defaults_yaml
+from ltsc_control.core.params import from_mapping
+from ltsc_control.core.robot_model import RobotParams
+from ltsc_control.core.scenario import ScenarioParams
+from ltsc_gui_bridge.gui_bridge_node import DESCRIPTION
+from ltsc_gui_bridge.params import GuiBridgeParams
 
-YAML = Path(__file__).resolve().parents[2] / "ltsc_gui_bridge" / "config" / "gui_bridge.yaml"
 NODE_KEY = "/**/gui_bridge"
 
 
-def _file_values(path: Path = YAML) -> dict:
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    assert list(data) == [NODE_KEY]
-    assert list(data[NODE_KEY]) == ["ros__parameters"]
-    return data[NODE_KEY]["ros__parameters"]
+def _file_values() -> dict:
+    data = yaml.safe_load(defaults_path(DESCRIPTION).read_text(encoding="utf-8"))
+    return dict(data[NODE_KEY]["ros__parameters"])
 
 
-def test_yaml_equals_the_declared_defaults():
-    assert _file_values() == to_mapping(GuiBridgeParams())
+def test_the_bridge_declares_the_shared_robot_and_scenario_groups() -> None:
+    assert DESCRIPTION.parameter_classes == (RobotParams, ScenarioParams, GuiBridgeParams)
+    assert set(DESCRIPTION.read_only) == set(DESCRIPTION.parameter_names)  # read at start
 
 
-def test_yaml_values_validate():
-    assert from_mapping(GuiBridgeParams, _file_values()) == GuiBridgeParams()
-
-
-def test_yaml_is_what_the_generator_writes():
-    assert CONFIG_FILE.resolve() == YAML.resolve()
-    assert YAML.read_text(encoding="utf-8") == render_defaults_yaml()
-
-
-@pytest.mark.ros
 def test_shared_defaults_are_the_controllers_and_the_handles():
-    from ltsc_control.core.controller import ControllerParams
     from ltsc_control.core.twist import TwistParams
-    from ltsc_control.nodes.controller_node import ControllerNodeParams
     from ltsc_ftsensor_sim.params import FtSensorSimParams
 
-    ours, controller = GuiBridgeParams(), ControllerParams()
-    assert ours.scenario_file == ControllerNodeParams().scenario_file
-    assert (ours.robot_variant, ours.endoscope_length) == (
-        controller.robot_variant,
-        controller.endoscope_length,
-    )
+    ours = GuiBridgeParams()
     assert ours.handle_rotation_rpy == TwistParams().handle_rotation_rpy
     assert ours.handle_frame_id == FtSensorSimParams().frame_id
 
@@ -56,7 +40,6 @@ def test_shared_defaults_are_the_controllers_and_the_handles():
     [
         ("gui_port", 70000, "gui_port"),
         ("visualization_rate", 1000.0, "visualization_rate"),
-        ("robot_variant", "ur5", "robot_variant"),
         ("handle_position", [0.0, 0.0], "handle_position"),
         ("handle_stiffness", -1.0, "handle_stiffness"),
         ("no_such_parameter", 1, "no_such_parameter"),
@@ -80,11 +63,12 @@ def test_params_file_reaches_the_node_in_a_namespace(tmp_path):
     rclpy.init(args=["--ros-args", "--params-file", str(changed)], context=context)
     try:
         node = rclpy.create_node("gui_bridge", namespace="/some/where", context=context)
-        params = declare_parameters(node)
+        settings = declare_parameters(node)
+        params, robot = settings.get(GuiBridgeParams), settings.get(RobotParams)
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
     assert params.gui_port == 8123
     assert params.handle_stiffness == 111.0
     assert params.handle_position == (0.1, 0.2, 0.3)
-    assert params.robot_variant == GuiBridgeParams().robot_variant
+    assert robot == RobotParams()

@@ -168,3 +168,14 @@ def test_filling_ee_pose_at_250_hz_does_not_grow_memory() -> None:
         cv.fill_pose_stamped(msg, state, stamp)
     gc.collect()
     assert resident_bytes() - before < 2_000_000
+
+
+def test_the_message_mode_constants_are_the_modes_numbers() -> None:
+    from ltsc_control.core.modes import Mode
+
+    from ltsc_msgs.msg import ControllerStatus
+    from ltsc_msgs.srv import SetMode
+
+    for mode in Mode:
+        assert getattr(SetMode.Request, mode.name) == int(mode)
+        assert getattr(ControllerStatus, mode.name) == int(mode)

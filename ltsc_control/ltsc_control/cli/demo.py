@@ -26,17 +26,17 @@ from typing import Any, TextIO
 import yaml
 
 from ltsc_control.cli.launch import (
-    GRAPH,
+    GUI_NODE,
     LaunchConfig,
     Launcher,
     build_children,
+    graph,
     missing_defaults,
+    node_description,
 )
+from ltsc_control.core.modes import Mode
 
-SCENARIO = ("ltsc_control", "scenarios/paper.yaml")
 PROFILE = ("ltsc_ftsensor_sim", "config/profiles/paper_demo.yaml")
-GUI_DEFAULTS = ("ltsc_gui_bridge", "config/gui_bridge.yaml")
-MODE_NAMES = {0: "NULL_SPACE", 1: "NAIVE", 2: "LEARNED"}
 END_MARGIN = 5.0  # s after the profile's end, for the arm to settle and the last status
 REPORT_PERIOD = 1.0  # s between progress lines
 
@@ -126,7 +126,10 @@ class DemoMonitor:
                 self._shown["waiting"] = True
                 self._say("waiting for the controller's status ...")
             return
-        mode = MODE_NAMES.get(status.mode, str(status.mode))
+        try:
+            mode = Mode(status.mode).name
+        except ValueError:  # a controller newer than this tool
+            mode = str(status.mode)
         limits = [
             name
             for name, on in (
@@ -182,7 +185,10 @@ def gui_url() -> str:
 
     host, port = "127.0.0.1", 8080
     try:
-        data = yaml.safe_load(resource_path(*GUI_DEFAULTS).read_text(encoding="utf-8"))
+        gui = node_description(GUI_NODE)
+        data = yaml.safe_load(
+            resource_path(gui.package, gui.defaults_file).read_text(encoding="utf-8")
+        )
         values = next(iter(data.values()))["ros__parameters"]
         host, port = values.get("gui_host", host), values.get("gui_port", port)
     except (ResourceNotFoundError, OSError, yaml.YAMLError, AttributeError, KeyError, TypeError):
@@ -200,11 +206,12 @@ def run_demo(
     """The ``ltsc demo`` command; returns the launcher's exit status."""
     from ltsc_ftsensor_sim.sensor.force_profile import ForceProfile
 
-    from ltsc_control.core.scenario import load_scenario
-    from ltsc_control.resources import resource_path
+    from ltsc_control.core.scenario import DEFAULT_SCENARIO_FILE, load_scenario
+    from ltsc_control.resources import resolve_scenario_file, resource_path
 
     log = out if out is not None else sys.stdout
-    scenario_file = resource_path(*SCENARIO)
+    scenario_file = resolve_scenario_file(DEFAULT_SCENARIO_FILE)
+    assert scenario_file is not None  # a package:// name, never empty
     profile_file = resource_path(*PROFILE)
     scenario = load_scenario(scenario_file)
     profile = ForceProfile.load(profile_file)
@@ -215,7 +222,7 @@ def run_demo(
             yaml.safe_dump({"/**/state": {"ros__parameters": {"library_file": str(library)}}}),
             encoding="utf-8",
         )
-        nodes = [n.name for n in GRAPH if gui or n.name != "gui_bridge"]
+        nodes = [n.name for n in graph() if gui or n.name != GUI_NODE]
         config = LaunchConfig.from_options(
             only=nodes,
             namespace=namespace,
@@ -225,7 +232,7 @@ def run_demo(
             profile=profile_file,
         )
         for node in missing_defaults(config):
-            print(f"ltsc demo: warning: {node.name} has no {node.params_file}", file=log)
+            print(f"ltsc demo: warning: {node.name} has no {node.defaults_file}", file=log)
         length = duration if duration is not None else profile.duration + END_MARGIN
         print(
             f"ltsc demo: scenario {scenario.name!r} ({scenario_file})\n"

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
+import importlib
 import os
 import re
 import select
@@ -31,48 +33,69 @@ from typing import TextIO
 
 from ltsc_control.cli.environment import find_executable, ros_wheels_environment
 from ltsc_control.cli.errors import CliError
+from ltsc_control.nodes.description import NodeDescription
 
 DEFAULT_NAMESPACE = "ltsc"
-INPUT_SOURCES = ("zero", "profile", "topic")
 
-
-@dataclass(frozen=True)
-class GraphNode:
-    """One node of the graph: its ROS node name (also its key in the parameter YAML and
-    in ``--only``), where its executable and defaults YAML are, what options reach it."""
-
-    name: str
-    package: str
-    executable: str
-    params_file: str  # relative to the package's share folder
-    scenario_parameter: str | None = None  # parameter that --scenario sets, if it has one
-    is_handle: bool = False  # --input-source / --profile go to this node
-
-
-GRAPH: tuple[GraphNode, ...] = (
-    GraphNode(
-        "ftsensor_sim",
-        "ltsc_ftsensor_sim",
-        "ftsensor_sim_node",
-        "config/ftsensor_sim.yaml",
-        is_handle=True,
-    ),
-    GraphNode(
-        "controller",
-        "ltsc_control",
-        "controller_node",
-        "config/controller.yaml",
-        scenario_parameter="scenario_file",
-    ),
-    GraphNode("state", "ltsc_control", "state_node", "config/state.yaml"),
-    GraphNode(
-        "gui_bridge",
-        "ltsc_gui_bridge",
-        "gui_bridge_node",
-        "config/gui_bridge.yaml",
-        scenario_parameter="scenario_file",
-    ),
+#: The node modules of the graph, in start order; each exports ``DESCRIPTION``
+#: (``ltsc_control.nodes.description.NodeDescription``). The ROS 2 launch file reads it too.
+GRAPH_MODULES = (
+    "ltsc_ftsensor_sim.ftsensor_sim_node",
+    "ltsc_control.nodes.controller_node",
+    "ltsc_control.nodes.state_node",
+    "ltsc_gui_bridge.gui_bridge_node",
 )
+# What the launch options set, in the nodes that declare the parameter.
+SCENARIO_PARAMETER = "scenario_file"  # --scenario (ScenarioParams)
+INPUT_SOURCE_PARAMETER = "input_source"  # --input-source (the handle simulator)
+PROFILE_PARAMETER = "profile_file"  # --profile (the handle simulator)
+GUI_NODE = "gui_bridge"  # with it, the virtual handle is the default force source
+
+
+@functools.cache
+def graph() -> tuple[NodeDescription, ...]:
+    """The nodes' descriptions, in start order (imports the node modules on first call)."""
+    descriptions = []
+    for module in GRAPH_MODULES:
+        description = getattr(importlib.import_module(module), "DESCRIPTION", None)
+        if not isinstance(description, NodeDescription):
+            raise CliError(f"{module}: has no DESCRIPTION (a NodeDescription)")
+        descriptions.append(description)
+    return tuple(descriptions)
+
+
+def node_description(name: str) -> NodeDescription:
+    """The graph node called ``name`` (its node or executable name)."""
+    for node in graph():
+        if name in (node.name, node.executable):
+            return node
+    raise CliError(f"unknown node {name!r}; nodes: {', '.join(n.name for n in graph())}")
+
+
+def input_sources() -> tuple[str, ...]:
+    """The handle simulator's input sources (the choices of its ``input_source``)."""
+    for node in graph():
+        for info in node.parameters():
+            if info.name == INPUT_SOURCE_PARAMETER and info.choices is not None:
+                return tuple(str(c) for c in info.choices)
+    return ()
+
+
+def launch_overrides(
+    node: NodeDescription,
+    *,
+    scenario: str | None = None,
+    input_source: str | None = None,
+    profile: str | None = None,
+) -> list[tuple[str, str]]:
+    """(parameter, value) the launch options set in ``node``: each only where the node
+    declares that parameter. ``ltsc launch`` and the ROS 2 launch file both use it."""
+    wanted = (
+        (SCENARIO_PARAMETER, scenario),
+        (INPUT_SOURCE_PARAMETER, input_source),
+        (PROFILE_PARAMETER, profile),
+    )
+    return [(name, value) for name, value in wanted if value and node.declares(name)]
 
 
 def normalize_namespace(namespace: str) -> str:
@@ -89,20 +112,21 @@ def normalize_namespace(namespace: str) -> str:
     return "/" + stripped
 
 
-def select_nodes(only: Sequence[str] | None) -> list[GraphNode]:
+def select_nodes(only: Sequence[str] | None) -> list[NodeDescription]:
     """The nodes named in ``only`` (node or executable names, comma lists allowed), in
     graph order; all of them for None."""
+    nodes = graph()
     if not only:
-        return list(GRAPH)
+        return list(nodes)
     wanted = [name.strip() for item in only for name in item.split(",") if name.strip()]
-    known = {node.name: node for node in GRAPH} | {node.executable: node for node in GRAPH}
+    known = {node.name: node for node in nodes} | {node.executable: node for node in nodes}
     unknown = [name for name in wanted if name not in known]
     if unknown:
         raise CliError(
-            f"--only: unknown node {unknown[0]!r}; nodes: {', '.join(n.name for n in GRAPH)}"
+            f"--only: unknown node {unknown[0]!r}; nodes: {', '.join(n.name for n in nodes)}"
         )
     chosen = {known[name].name for name in wanted}
-    return [node for node in GRAPH if node.name in chosen]
+    return [node for node in nodes if node.name in chosen]
 
 
 def _existing_file(path: Path, what: str) -> Path:
@@ -116,7 +140,7 @@ def _existing_file(path: Path, what: str) -> Path:
 class LaunchConfig:
     """What ``ltsc launch`` was asked for (files already checked and absolute)."""
 
-    nodes: tuple[GraphNode, ...] = GRAPH
+    nodes: tuple[NodeDescription, ...]
     namespace: str = "/" + DEFAULT_NAMESPACE
     params_files: tuple[Path, ...] = ()
     scenario: Path | None = None
@@ -134,16 +158,17 @@ class LaunchConfig:
         input_source: str | None = None,
         profile: str | Path | None = None,
     ) -> LaunchConfig:
-        if input_source is not None and input_source not in INPUT_SOURCES:
+        sources = input_sources()
+        if input_source is not None and input_source not in sources:
             raise CliError(
-                f"--input-source: must be one of {', '.join(INPUT_SOURCES)}, got {input_source!r}"
+                f"--input-source: must be one of {', '.join(sources)}, got {input_source!r}"
             )
         nodes = tuple(select_nodes(only))
         if (
             input_source is None
             and profile is None
             and not params_files
-            and any(node.name == "gui_bridge" for node in nodes)
+            and any(node.name == GUI_NODE for node in nodes)
         ):
             input_source = "topic"  # with the GUI, its virtual handle is the force source
         return cls(
@@ -156,17 +181,17 @@ class LaunchConfig:
         )
 
 
-def defaults_file(node: GraphNode) -> Path | None:
+def defaults_file(node: NodeDescription) -> Path | None:
     """The node's defaults YAML (checkout or share folder), None if it is not there."""
     from ltsc_control.resources import ResourceNotFoundError, resource_path
 
     try:
-        return resource_path(node.package, node.params_file)
+        return resource_path(node.package, node.defaults_file)
     except ResourceNotFoundError:
         return None
 
 
-def ros_arguments(node: GraphNode, config: LaunchConfig) -> list[str]:
+def ros_arguments(node: NodeDescription, config: LaunchConfig) -> list[str]:
     """``--ros-args …`` for ``node``: namespace, parameter files, then ``-p`` overrides
     (later entries win in rcl, so the overrides beat the files)."""
     args = ["--ros-args", "-r", f"__ns:={config.namespace}"]
@@ -175,13 +200,12 @@ def ros_arguments(node: GraphNode, config: LaunchConfig) -> list[str]:
         args += ["--params-file", str(defaults)]
     for extra in config.params_files:
         args += ["--params-file", str(extra)]
-    overrides: list[tuple[str, str]] = []
-    if config.scenario is not None and node.scenario_parameter is not None:
-        overrides.append((node.scenario_parameter, str(config.scenario)))
-    if node.is_handle and config.input_source is not None:
-        overrides.append(("input_source", config.input_source))
-    if node.is_handle and config.profile is not None:
-        overrides.append(("profile_file", str(config.profile)))
+    overrides = launch_overrides(
+        node,
+        scenario=str(config.scenario) if config.scenario is not None else None,
+        input_source=config.input_source,
+        profile=str(config.profile) if config.profile is not None else None,
+    )
     for name, value in overrides:
         args += ["-p", f"{name}:={_yaml_string(value)}"]
     return args
@@ -216,7 +240,7 @@ def build_children(config: LaunchConfig) -> list[ChildSpec]:
     return children
 
 
-def missing_defaults(config: LaunchConfig) -> list[GraphNode]:
+def missing_defaults(config: LaunchConfig) -> list[NodeDescription]:
     """Nodes whose defaults YAML is not installed (they start with built-in defaults)."""
     return [node for node in config.nodes if defaults_file(node) is None]
 
@@ -438,7 +462,7 @@ def launch(
     out = log if log is not None else sys.stderr
     for node in missing_defaults(config):
         print(
-            f"ltsc launch: warning: {node.name}: {node.params_file} not found in "
+            f"ltsc launch: warning: {node.name}: {node.defaults_file} not found in "
             f"{node.package}; it starts with its built-in defaults",
             file=out,
         )

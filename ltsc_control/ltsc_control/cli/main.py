@@ -1,13 +1,14 @@
 """The ``ltsc`` command: what ``ros2 launch / run / bag`` do, for this project.
 
     ltsc launch [--only NODES] [--params FILE] [--scenario FILE] [--namespace NS]
-                [--input-source zero|profile|topic] [--profile FILE] [--duration S]
+                [--input-source SOURCE] [--profile FILE] [--duration S]
     ltsc run <package> <executable> [args…]
     ltsc bag record -o DIR [topics…] [--storage mcap|sqlite3] [--namespace NS] [--duration S]
     ltsc bag play DIR [--rate R] [--loop] [--topics T…] [--namespace NS]
     ltsc bag info DIR
     ltsc demo [--duration S] [--no-gui] [--namespace NS]
     ltsc params dump [NODE…] [--markdown]
+    ltsc params defaults [--check]
     ltsc study analyse FILE [--alpha A] [--tlx raw|weighted] [--json OUT]
     ltsc study template FILE [--weights none|w|pairs] [--force]
 
@@ -96,6 +97,12 @@ def _cmd_params_dump(args: argparse.Namespace) -> int:
     return dump(args.nodes)
 
 
+def _cmd_params_defaults(args: argparse.Namespace) -> int:
+    from ltsc_control.cli.params_dump import write_defaults
+
+    return write_defaults(check=args.check)
+
+
 def _cmd_study_analyse(args: argparse.Namespace) -> int:
     from ltsc_control.cli.study import analyse
 
@@ -142,8 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--only",
         action="append",
         metavar="NODES",
-        help="comma-separated nodes to start: ftsensor_sim, controller, state, gui_bridge "
-        "(default: all)",
+        help="comma-separated nodes to start (default: all; `ltsc params dump` lists them)",
     )
     launch.add_argument(
         "--params",
@@ -156,9 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--namespace", default="ltsc", metavar="NS", help="default: ltsc")
     launch.add_argument(
         "--input-source",
-        choices=("zero", "profile", "topic"),
-        help="handle simulator input (default: topic, the GUI's virtual handle, when the GUI "
-        "runs and no --profile/--params is given; else the YAML's input_source)",
+        metavar="SOURCE",
+        help="the handle simulator's input_source (see `ltsc params dump ftsensor_sim`; "
+        "default: topic, the GUI's virtual handle, when the GUI runs and no "
+        "--profile/--params is given; else the YAML's)",
     )
     launch.add_argument("--profile", metavar="FILE", help="force profile for the handle simulator")
     launch.add_argument(
@@ -236,6 +243,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--markdown", action="store_true", help="all nodes as Markdown tables (docs/parameters.md)"
     )
     pdump.set_defaults(handler=_cmd_params_dump)
+    pdefaults = params_commands.add_parser(
+        "defaults",
+        help="write every node's defaults YAML (config/<node>.yaml) from the dataclasses",
+    )
+    pdefaults.add_argument("--check", action="store_true", help="only compare; exit 1 if stale")
+    pdefaults.set_defaults(handler=_cmd_params_defaults)
 
     study = commands.add_parser("study", help="analyse the naive-vs-learned user study")
     study_commands = study.add_subparsers(dest="study_command", required=True, metavar="COMMAND")

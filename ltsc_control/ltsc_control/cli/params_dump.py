@@ -1,28 +1,28 @@
-"""``ltsc params dump [NODE…]``: every parameter of the graph's nodes, from the dataclasses
-that declare them: name, default, unit, meaning, equation, bounds."""
+"""``ltsc params``: every parameter of the graph's nodes, from their descriptions
+(``NodeDescription``: the dataclasses that declare them).
+
+- ``ltsc params dump [NODE…] [--markdown]``: name, default, unit, meaning, equation, bounds
+  (``--markdown``: ``docs/parameters.md``).
+- ``ltsc params defaults [--check]``: write each node's defaults YAML (``config/<node>.yaml``
+  of its package, in this checkout) from the dataclasses; ``--check`` only compares.
+"""
 
 from __future__ import annotations
 
 import sys
 import textwrap
+from pathlib import Path
 from typing import TextIO
 
 from ltsc_control.cli.errors import CliError
-from ltsc_control.cli.launch import GRAPH
-from ltsc_control.core.params import ParamInfo, describe
+from ltsc_control.cli.launch import graph, node_description
+from ltsc_control.core.params import describe
+from ltsc_control.nodes.description import NodeDescription
 
 
 def parameter_classes() -> dict[str, list[type]]:
     """Node name -> the parameter dataclasses it declares, in declaration order."""
-    from ltsc_ftsensor_sim.ftsensor_sim_node import PARAMETER_CLASSES
-    from ltsc_gui_bridge.params import GuiBridgeParams
-
-    from ltsc_control.nodes.params_yaml import node_parameter_classes
-
-    classes = {node: list(found) for node, (_file, found) in node_parameter_classes().items()}
-    classes["ftsensor_sim"] = list(PARAMETER_CLASSES)
-    classes["gui_bridge"] = [GuiBridgeParams]
-    return {node.name: classes[node.name] for node in GRAPH}
+    return {node.name: list(node.parameter_classes) for node in graph()}
 
 
 def _value(value: object) -> str:
@@ -33,19 +33,6 @@ def _value(value: object) -> str:
     if isinstance(value, tuple):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _bounds(info: ParamInfo) -> str:
-    if info.choices is not None:
-        return "one of " + ", ".join(_value(c) for c in info.choices)
-    parts = []
-    if info.minimum is not None:
-        parts.append(f"{'>' if info.exclusive_minimum else '>='} {info.minimum:g}")
-    if info.maximum is not None:
-        parts.append(f"<= {info.maximum:g}")
-    if info.length is not None:
-        parts.append(f"{info.length} values")
-    return ", ".join(parts)
 
 
 def _cell(text: str) -> str:
@@ -62,29 +49,24 @@ def markdown() -> str:
         "unless the name says otherwise; the defaults are also in each node's YAML file.",
         "",
     ]
-    for node, found in parameter_classes().items():
-        spec = next(g for g in GRAPH if g.name == node)
+    for spec in graph():
         lines += [
-            f"## `{node}` ({spec.package} / {spec.executable}, `{spec.params_file}`)",
+            f"## `{spec.name}` ({spec.package} / {spec.executable}, `{spec.defaults_file}`)",
             "",
             "| parameter | default | unit | meaning | equation | bounds |",
             "| --- | --- | --- | --- | --- | --- |",
         ]
-        seen: set[str] = set()
-        for cls in found:
-            for info in describe(cls):
-                if info.name in seen:
-                    continue
-                seen.add(info.name)
-                cells = (
-                    f"`{info.name}`",
-                    f"`{_value(info.default)}`",
-                    info.unit,
-                    info.description,
-                    info.equation,
-                    _bounds(info),
-                )
-                lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+        for info in spec.parameters():
+            meaning = info.description + (" (read-only)" if info.name in spec.read_only else "")
+            cells = (
+                f"`{info.name}`",
+                f"`{_value(info.default)}`",
+                info.unit,
+                meaning,
+                info.equation,
+                info.bounds(),
+            )
+            lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
@@ -92,19 +74,14 @@ def markdown() -> str:
 def dump(nodes: list[str] | None = None, out: TextIO | None = None) -> int:
     """Print the parameters of ``nodes`` (default: all four)."""
     stream = out if out is not None else sys.stdout
-    classes = parameter_classes()
-    chosen = nodes or list(classes)
-    unknown = [n for n in chosen if n not in classes]
-    if unknown:
-        raise CliError(f"unknown node {unknown[0]!r}; nodes: {', '.join(classes)}")
-    for node in chosen:
-        spec = next(g for g in GRAPH if g.name == node)
+    chosen = [node_description(n) for n in nodes] if nodes else list(graph())
+    for spec in chosen:
         print(
-            f"{node}  ({spec.package} {spec.executable}, defaults in {spec.params_file})",
+            f"{spec.name}  ({spec.package} {spec.executable}, defaults in {spec.defaults_file})",
             file=stream,
         )
         seen: set[str] = set()
-        for cls in classes[node]:
+        for cls in spec.parameter_classes:
             print(f"  # {cls.__name__} ({cls.__module__})", file=stream)
             for info in describe(cls):
                 if info.name in seen:
@@ -115,10 +92,53 @@ def dump(nodes: list[str] | None = None, out: TextIO | None = None) -> int:
                 details = info.description
                 if info.equation:
                     details += f"; {info.equation}"
-                bounds = _bounds(info)
+                bounds = info.bounds()
                 if bounds:
                     details += f" ({bounds})"
+                if info.name in spec.read_only:
+                    details += " (read-only)"
                 for line in textwrap.wrap(details, 90):
                     print(f"      {line}", file=stream)
         print(file=stream)
     return 0
+
+
+def defaults_path(node: NodeDescription) -> Path:
+    """Where ``node``'s defaults YAML lives in this checkout (its package's source folder)."""
+    from ltsc_control.resources import ResourceNotFoundError, package_share
+
+    try:
+        root = package_share(node.package)
+    except ResourceNotFoundError as exc:
+        raise CliError(f"{node.name}: {exc}") from exc
+    if not (root / "setup.py").is_file():
+        raise CliError(
+            f"{node.name}: {root} is an installed share folder, not a source checkout; "
+            "run this in the repository's environment"
+        )
+    return root / node.defaults_file
+
+
+def write_defaults(*, check: bool = False, out: TextIO | None = None) -> int:
+    """Write (or with ``check`` compare) every node's defaults YAML. Returns 0, or 1 when
+    ``check`` found a file that differs."""
+    from ltsc_control.nodes.params_yaml import render
+
+    stream = out if out is not None else sys.stdout
+    stale = []
+    for node in graph():
+        path = defaults_path(node)
+        text = render(node)
+        current = path.read_text(encoding="utf-8") if path.is_file() else None
+        if check:
+            if current != text:
+                stale.append(path)
+                print(f"stale: {path}", file=stream)
+        elif current != text:
+            path.write_text(text, encoding="utf-8")
+            print(f"wrote {path}", file=stream)
+        else:
+            print(f"unchanged {path}", file=stream)
+    if stale:
+        print("run `ltsc params defaults` to rewrite them", file=stream)
+    return 1 if stale else 0

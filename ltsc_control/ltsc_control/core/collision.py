@@ -23,7 +23,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from ltsc_control.core.errors import ModelError, NonFiniteInputError, ParameterError
-from ltsc_control.core.robot_model import DEFAULT_VARIANT, build_urdf
+from ltsc_control.core.robot_model import DEFAULT_ENDOSCOPE_LENGTH, DEFAULT_VARIANT, build_urdf
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -178,7 +178,7 @@ class ArmCollisionModel:
 
     @classmethod
     def from_variant(
-        cls, variant: str = DEFAULT_VARIANT, *, endoscope_length: float = 0.3
+        cls, variant: str = DEFAULT_VARIANT, *, endoscope_length: float = DEFAULT_ENDOSCOPE_LENGTH
     ) -> ArmCollisionModel:
         """Capsules of the generated iiwa + endoscope URDF (see ``robot_model.build_urdf``)."""
         return cls.from_urdf(build_urdf(variant, endoscope_length=endoscope_length))

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from enum import IntEnum
 from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
@@ -41,46 +40,27 @@ from ltsc_control.core.limits import (
     check_workspace_box,
     limit_workspace_velocity,
 )
+from ltsc_control.core.modes import Mode
 from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import PoseRecord
-from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
+from ltsc_control.core.robot_model import RobotParams
 from ltsc_control.core.twist import TwistParams, wrench_to_twist_unchecked
 
 FloatArray = npt.NDArray[np.float64]
 _P = TypeVar("_P")
 
 
-class Mode(IntEnum):
-    """Control mode; the numbers are those of the ltsc_msgs constants."""
-
-    NULL_SPACE = 0
-    NAIVE = 1
-    LEARNED = 2
-
-
 @dataclass(frozen=True)
-class ControllerParams(TwistParams, LimitParams):
+class ControllerParams(RobotParams, TwistParams, LimitParams):
     """Every number of the method and of the limits, flat, so a node can declare each one.
 
     The force → twist fields come from :class:`TwistParams`, the limits from
-    :class:`LimitParams` (declared once there); the fields below are the laws' own.
+    :class:`LimitParams`, ``robot_variant`` and ``endoscope_length`` from
+    :class:`~ltsc_control.core.robot_model.RobotParams` (each declared once there); the
+    fields below are the laws' own.
     """
 
-    robot_variant: str = param(
-        DEFAULT_VARIANT,
-        unit="",
-        description="which KUKA LBR iiwa the kinematics are built for",
-        choices=sorted(VARIANTS),
-    )
-    endoscope_length: float = param(
-        0.3,
-        unit="m",
-        description="rigid endoscope length, flange to the controlled tip frame",
-        minimum=0.0,
-        maximum=1.0,
-        exclusive_minimum=True,
-    )
     cycle_time: float = param(
         0.001,
         unit="s",
@@ -387,19 +367,14 @@ class LearnedTaskSpaceController:
 
     # -- commands ------------------------------------------------------------------------
 
-    def set_mode(self, mode: Mode | int) -> None:
-        """Switch mode; entering NULL_SPACE captures the tip pose to hold.
+    def set_mode(self, mode: Mode | int | str) -> None:
+        """Switch mode (a Mode, its number or its key); entering NULL_SPACE captures the tip
+        pose to hold.
 
         A task mode (NAIVE, LEARNED) also becomes the mode the red button returns to.
-        Raises ParameterError for an unknown mode number.
+        Raises ParameterError for an unknown mode.
         """
-        try:
-            new = Mode(mode)
-        except ValueError:
-            raise ParameterError(
-                f"mode: expected one of {[m.value for m in Mode]} ({', '.join(Mode.__members__)}),"
-                f" got {mode!r}"
-            ) from None
+        new = Mode.parse(mode)
         if new is Mode.NULL_SPACE:
             if self._mode is not Mode.NULL_SPACE:
                 self._capture_hold_pose()

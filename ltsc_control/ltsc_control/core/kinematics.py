@@ -21,7 +21,13 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from ltsc_control.core.errors import ModelError, NonFiniteInputError
-from ltsc_control.core.robot_model import DEFAULT_VARIANT, ELBOW_JOINT, TIP_FRAME, build_urdf
+from ltsc_control.core.robot_model import (
+    DEFAULT_ENDOSCOPE_LENGTH,
+    DEFAULT_VARIANT,
+    ELBOW_JOINT,
+    TIP_FRAME,
+    build_urdf,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -121,7 +127,7 @@ class RobotKinematics:
 
     @classmethod
     def from_variant(
-        cls, variant: str = DEFAULT_VARIANT, *, endoscope_length: float = 0.3
+        cls, variant: str = DEFAULT_VARIANT, *, endoscope_length: float = DEFAULT_ENDOSCOPE_LENGTH
     ) -> RobotKinematics:
         """Build the generated URDF of an iiwa ``variant`` with an endoscope (length in m)."""
         return cls.from_urdf(build_urdf(variant, endoscope_length=endoscope_length))

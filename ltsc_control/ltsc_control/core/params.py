@@ -35,6 +35,21 @@ class ParamInfo:
     choices: tuple[Any, ...] | None
     length: int | None
 
+    def bounds(self, *, with_unit: bool = False) -> str:
+        """The constraints in words, e.g. ``> 0 s; <= 10 s`` or ``3 values``, ``one of a, b``
+        (the unit after each bound if ``with_unit``); empty if there are none."""
+        unit = f" {self.unit}" if with_unit and self.unit else ""
+        parts = []
+        if self.minimum is not None:
+            parts.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}{unit}")
+        if self.maximum is not None:
+            parts.append(f"<= {self.maximum:g}{unit}")
+        if self.length is not None:
+            parts.append(f"{self.length} values")
+        if self.choices is not None:
+            parts.append("one of " + ", ".join(str(c) for c in self.choices))
+        return "; ".join(parts)
+
 
 def param(
     default: Any,

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ltsc_control.core.errors import ModelError
+from ltsc_control.core.params import param, validate_fields
 
 BASE_FRAME = "iiwa_link_0"
 FLANGE_FRAME = "iiwa_link_ee"
@@ -23,6 +24,7 @@ TIP_FRAME = "endoscope_tip"
 ELBOW_JOINT = "iiwa_joint_4"
 JOINT_NAMES: tuple[str, ...] = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
 DEFAULT_VARIANT = "iiwa14_r820"
+DEFAULT_ENDOSCOPE_LENGTH = 0.3  # m, flange to the controlled tip frame
 
 _AXES = ("0 0 1", "0 1 0", "0 0 1", "0 -1 0", "0 0 1", "0 1 0", "0 0 1")
 _POSITION_LIMITS_DEG = (170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 175.0)
@@ -111,7 +113,7 @@ ixy="0" ixz="0" iyz="0"/>
 def build_urdf(
     variant: str = DEFAULT_VARIANT,
     *,
-    endoscope_length: float = 0.3,
+    endoscope_length: float = DEFAULT_ENDOSCOPE_LENGTH,
     endoscope_radius: float = 0.005,
 ) -> str:
     """Return the URDF of ``variant`` carrying a straight rigid endoscope.
@@ -181,6 +183,33 @@ def build_urdf(
     return "".join(parts)
 
 
+@dataclass(frozen=True)
+class RobotParams:
+    """Which robot: declared once, by every node that builds, draws or stores for it (the
+    controller's kinematics, the GUI bridge's URDF, the state node's pose library). The
+    nodes of one graph must agree; ``ltsc launch`` gives them the same defaults."""
+
+    robot_variant: str = param(
+        DEFAULT_VARIANT,
+        unit="",
+        description="which KUKA LBR iiwa: the controller's kinematics, the URDF the GUI bridge "
+        "publishes on robot_description and draws, the robot the pose library belongs to "
+        "(a library file for another variant is refused)",
+        choices=tuple(sorted(VARIANTS)),
+    )
+    endoscope_length: float = param(
+        DEFAULT_ENDOSCOPE_LENGTH,
+        unit="m",
+        description="rigid endoscope length, flange to the controlled tip frame",
+        minimum=0.0,
+        maximum=1.0,
+        exclusive_minimum=True,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
 def default_urdf_path(variant: str = DEFAULT_VARIANT) -> Path:
     """Path of the committed URDF of ``variant``: ``ltsc_control/urdf/<variant>_endoscope.urdf``."""
     get_variant(variant)
@@ -191,7 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     """Write the URDF of a variant to a file or standard output."""
     parser = argparse.ArgumentParser(description="Write the iiwa + endoscope URDF.")
     parser.add_argument("--variant", default=DEFAULT_VARIANT, choices=sorted(VARIANTS))
-    parser.add_argument("--endoscope-length", type=float, default=0.3, help="m")
+    parser.add_argument(
+        "--endoscope-length", type=float, default=DEFAULT_ENDOSCOPE_LENGTH, help="m"
+    )
     parser.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
     args = parser.parse_args(argv)
     text = build_urdf(args.variant, endoscope_length=args.endoscope_length)

@@ -37,13 +37,16 @@ import yaml
 from ltsc_control.core.collision import ArmCollisionModel, Obstacle
 from ltsc_control.core.errors import LtscError, ParameterError, ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
-from ltsc_control.core.robot_model import DEFAULT_VARIANT, VARIANTS
+from ltsc_control.core.params import param, validate_fields
+from ltsc_control.core.robot_model import DEFAULT_ENDOSCOPE_LENGTH, DEFAULT_VARIANT, VARIANTS
 from ltsc_control.core.rotations import quaternion_to_rotation, unit_quaternion
 
 FloatArray = npt.NDArray[np.float64]
 
 SCENARIO_FORMAT = "ltsc-scenario"
 SCENARIO_VERSION = 1
+#: The scenario the nodes load when not told otherwise: the paper's.
+DEFAULT_SCENARIO_FILE = "package://ltsc_control/scenarios/paper.yaml"
 DEFAULT_POSITION_TOLERANCE = 0.005  # m: the cone turns green within this distance
 DEFAULT_ANGLE_TOLERANCE_DEG = 2.0  # deg: ... and within this angle
 _MAX_POSITION_TOLERANCE = 0.1  # m: a larger "tolerance" is a typo, not a target
@@ -68,6 +71,24 @@ _TOP_KEYS = {
 _TARGET_KEYS = {"position", "orientation", "position_tolerance", "angle_tolerance_deg"}
 
 
+@dataclass(frozen=True)
+class ScenarioParams:
+    """Which scenario a node loads: declared once, by the controller (target_reached,
+    in_collision, the initial configuration) and the GUI bridge (what it draws);
+    ``ltsc launch --scenario`` sets it in both."""
+
+    scenario_file: str = param(
+        DEFAULT_SCENARIO_FILE,
+        unit="",
+        description="scenario YAML: target pose, obstacles, initial configuration (the "
+        "controller's target_reached / in_collision and start, the GUI's scene); "
+        "package://<pkg>/<path> is looked up in the package; empty: none",
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """One task: move the tip from ``initial_configuration`` to the target pose without collision.
@@ -89,7 +110,7 @@ class Scenario:
     angle_tolerance_deg: float = DEFAULT_ANGLE_TOLERANCE_DEG
     obstacles: tuple[Obstacle, ...] = ()
     reference_configuration: FloatArray | None = None
-    endoscope_length: float = 0.3
+    endoscope_length: float = DEFAULT_ENDOSCOPE_LENGTH
     source: str = ""
 
     @property
@@ -195,7 +216,9 @@ def scenario_from_dict(data: Any, *, source: str = "scenario", default_name: str
         raise fail(
             "robot_variant", f"unknown variant {variant!r}; choose one of {sorted(VARIANTS)}"
         )
-    endoscope_length = _number(data.get("endoscope_length", 0.3), "endoscope_length", fail, "m")
+    endoscope_length = _number(
+        data.get("endoscope_length", DEFAULT_ENDOSCOPE_LENGTH), "endoscope_length", fail, "m"
+    )
     if not 0.0 < endoscope_length <= 1.0:
         raise fail("endoscope_length", f"must be in (0, 1] m, got {endoscope_length}")
     try:

@@ -33,7 +33,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Collection, Mapping, Sequence
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -52,6 +52,7 @@ from ltsc_control.conversions import (
 )
 from ltsc_control.core.errors import LtscError, ParameterError
 from ltsc_control.core.params import ParamInfo, describe, from_mapping
+from ltsc_control.nodes.description import NodeDescription
 
 P = TypeVar("P")
 
@@ -98,6 +99,22 @@ class DataclassParameters:
         }
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._apply)
+
+    @classmethod
+    def of(
+        cls,
+        node: Node,
+        description: NodeDescription,
+        *,
+        on_change: Callable[[set[type]], None] | None = None,
+    ) -> DataclassParameters:
+        """The parameters of ``description`` (its classes and read-only names) on ``node``."""
+        return cls(
+            node,
+            description.parameter_classes,
+            read_only=description.read_only,
+            on_change=on_change,
+        )
 
     def _declare(self, info: ParamInfo, *, read_only: bool) -> None:
         descriptor = parameter_descriptor(info, read_only=read_only)
@@ -169,6 +186,7 @@ class LtscNode(Node):
     """
 
     HANDLES_SIGNALS = False
+    DESCRIPTION: ClassVar[NodeDescription | None] = None  # the node module's DESCRIPTION
 
     def request_shutdown(self) -> None:
         """Ask :meth:`spin` to return (Ctrl-C / SIGTERM when HANDLES_SIGNALS is set)."""
@@ -208,6 +226,14 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
+def _node_name(factory: Callable[[], LtscNode]) -> str:
+    """The node's name for start-up errors: its DESCRIPTION's, else the factory's."""
+    description = getattr(factory, "DESCRIPTION", None)
+    if isinstance(description, NodeDescription):
+        return description.name
+    return str(getattr(factory, "__name__", "node"))
+
+
 def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> int:
     """``main`` of an ltsc node: init, build, spin, clean shutdown. Returns the exit status.
 
@@ -230,14 +256,14 @@ def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> 
         else:
             rclpy.init(args=args)
     except Exception as exc:  # e.g. a malformed --ros-args rule: rcl says what it could not parse
-        name = getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
+        name = _node_name(factory)
         print(f"[FATAL] {name}: cannot start: bad ROS arguments: {exc}", file=sys.stderr)
         return EXIT_STARTUP_ERROR
     try:
         try:
             node = factory()
         except LtscError as exc:
-            name = getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
+            name = _node_name(factory)
             print(f"[FATAL] {name}: cannot start: {exc}", file=sys.stderr, flush=True)
             return EXIT_STARTUP_ERROR
         freeze_startup_objects()

@@ -60,24 +60,23 @@ from ltsc_control.conversions import (
     time_from_ns,
 )
 from ltsc_control.core.collision import ArmCollisionModel
-from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
+from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController
 from ltsc_control.core.errors import LtscError, ParameterError, ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
+from ltsc_control.core.modes import Mode
 from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import RecordThresholds
-from ltsc_control.core.robot_model import JOINT_NAMES
-from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
+from ltsc_control.core.robot_model import JOINT_NAMES, RobotParams
+from ltsc_control.core.scenario import Scenario, ScenarioParams, load_scenario, target_reached
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from ltsc_control.nodes.state_node import LIBRARY_QOS
 from ltsc_control.nodes.wrench_input import WrenchInput, WrenchSubscription
 from ltsc_control.resources import resolve_scenario_file
 from ltsc_msgs.msg import ControllerStatus, RecordedPoseArray
 from ltsc_msgs.srv import AddRecord, LoadScenario, RecordPose, SetConfiguration, SetMode
-
-NODE_NAME = "controller"
-DEFAULT_SCENARIO = "package://ltsc_control/scenarios/paper.yaml"
 
 # Commands and state out, every cycle: reliable (a best-effort subscriber matches it too),
 # 100 samples (0.1 s at 1 kHz) kept for a subscriber that is briefly late to acknowledge.
@@ -111,12 +110,6 @@ class ControllerNodeParams:
         minimum=-math.pi,
         maximum=math.pi,
         length=7,
-    )
-    scenario_file: str = param(
-        DEFAULT_SCENARIO,
-        unit="",
-        description="scenario YAML for target_reached / in_collision and the initial "
-        "configuration; package://<pkg>/<path> is looked up in the package; empty: none",
     )
     wrench_timeout: float = param(
         0.05,
@@ -198,15 +191,20 @@ class ControllerNodeParams:
         validate_fields(self)
 
 
-READ_ONLY = (
-    "robot_variant",
-    "endoscope_length",
-    "initial_configuration",
-    "realtime_priority",
-    "switch_interval",
-    "executor",
-    "stats_window",
-    "publish_robot_description",
+DESCRIPTION = NodeDescription(
+    name="controller",
+    package="ltsc_control",
+    executable="controller_node",
+    parameter_classes=(ControllerParams, RecordThresholds, ScenarioParams, ControllerNodeParams),
+    read_only=(
+        *parameter_names(RobotParams),
+        "initial_configuration",
+        "realtime_priority",
+        "switch_interval",
+        "executor",
+        "stats_window",
+        "publish_robot_description",
+    ),
 )
 
 
@@ -231,15 +229,12 @@ class ControllerNode(LtscNode):
 
     HANDLES_SIGNALS = True  # the EventsExecutor must be shut down before the context
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self._settings = DataclassParameters(
-            self,
-            [ControllerParams, RecordThresholds, ControllerNodeParams],
-            read_only=READ_ONLY,
-            on_change=self._on_parameters_changed,
+        super().__init__(DESCRIPTION.name)
+        self._settings = DataclassParameters.of(
+            self, DESCRIPTION, on_change=self._on_parameters_changed
         )
         node_params = self._settings.get(ControllerNodeParams)
         params = self._settings.get(ControllerParams)
@@ -249,7 +244,9 @@ class ControllerNode(LtscNode):
             params.robot_variant, endoscope_length=params.endoscope_length
         )
         self._collision = ArmCollisionModel.from_kinematics(self._kinematics)
-        self._scenario = self._load_scenario_parameter(node_params.scenario_file)
+        self._scenario = self._load_scenario_parameter(
+            self._settings.get(ScenarioParams).scenario_file
+        )
         q_initial = (
             self._scenario.initial_configuration
             if self._scenario is not None
@@ -447,7 +444,7 @@ class ControllerNode(LtscNode):
     def _on_load_scenario(
         self, request: LoadScenario.Request, response: LoadScenario.Response
     ) -> Any:
-        value = request.path or self._settings.get(ControllerNodeParams).scenario_file
+        value = request.path or self._settings.get(ScenarioParams).scenario_file
         try:
             path = resolve_scenario_file(value)
             scenario = None if path is None else self._read_scenario(path)

@@ -29,12 +29,11 @@ from ltsc_control.core.library_file import load_library, save_library
 from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import RecordThresholds
-from ltsc_control.core.robot_model import DEFAULT_VARIANT, JOINT_NAMES, VARIANTS
+from ltsc_control.core.robot_model import JOINT_NAMES, RobotParams
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_msgs.msg import RecordedPoseArray
 from ltsc_msgs.srv import AddRecord, PosesFile
-
-NODE_NAME = "state"
 
 # The library stream: every subscriber, also a late one, gets the current library.
 LIBRARY_QOS = QoSProfile(
@@ -47,7 +46,8 @@ LIBRARY_QOS = QoSProfile(
 
 @dataclass(frozen=True)
 class StateNodeParams:
-    """Parameters of the state node itself (the Eq. (1) thresholds are RecordThresholds)."""
+    """Parameters of the state node itself (the robot is RobotParams, the Eq. (1) thresholds
+    RecordThresholds)."""
 
     library_file: str = param(
         "",
@@ -55,15 +55,18 @@ class StateNodeParams:
         description="pose library file (YAML), written after every change and read at start; "
         "empty: $XDG_STATE_HOME/ltsc/pose_library.yaml (~/.local/state/ltsc/...)",
     )
-    robot_variant: str = param(
-        DEFAULT_VARIANT,
-        unit="",
-        description="robot the records belong to; a file for another variant is refused",
-        choices=sorted(VARIANTS),
-    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
+
+
+DESCRIPTION = NodeDescription(
+    name="state",
+    package="ltsc_control",
+    executable="state_node",
+    parameter_classes=(RobotParams, StateNodeParams, RecordThresholds),
+    read_only=parameter_names(RobotParams),
+)
 
 
 def default_library_file() -> Path:
@@ -94,15 +97,12 @@ def set_aside(path: Path) -> Path:
 class StateNode(LtscNode):
     """Owner of the pose library (see the module docstring)."""
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self._settings = DataclassParameters(
-            self,
-            [StateNodeParams, RecordThresholds],
-            read_only=("robot_variant",),
-            on_change=self._on_parameters_changed,
+        super().__init__(DESCRIPTION.name)
+        self._settings = DataclassParameters.of(
+            self, DESCRIPTION, on_change=self._on_parameters_changed
         )
         params = self._settings.get(StateNodeParams)
         self._library_file = resolve_library_file(params.library_file)
@@ -122,14 +122,14 @@ class StateNode(LtscNode):
         return RecordLibrary(
             self._settings.get(RecordThresholds),
             JOINT_NAMES,
-            robot_variant=self._settings.get(StateNodeParams).robot_variant,
+            robot_variant=self._settings.get(RobotParams).robot_variant,
         )
 
     def _read(self, path: Path) -> RecordLibrary:
         return load_library(
             path,
             joint_names=JOINT_NAMES,
-            robot_variant=self._settings.get(StateNodeParams).robot_variant,
+            robot_variant=self._settings.get(RobotParams).robot_variant,
             thresholds=self._settings.get(RecordThresholds),
         )
 

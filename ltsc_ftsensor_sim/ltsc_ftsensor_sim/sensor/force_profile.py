@@ -44,13 +44,13 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 from ltsc_control.core.errors import LtscError
+from ltsc_control.core.modes import MODE_KEYS
 
 FloatArray = npt.NDArray[np.float64]
 
 PROFILE_FORMAT = "ltsc-force-profile"
 PROFILE_VERSION = 1
 BUTTONS = ("red", "green")
-MODES = ("naive", "learned", "null_space")
 INTERPOLATIONS = ("linear", "step")
 _WRENCH_COLUMNS = ("fx", "fy", "fz", "tx", "ty", "tz")
 _MAX_DURATION = 24 * 3600.0  # s: longer is a unit mistake (ms?), not a session
@@ -111,7 +111,7 @@ class ForceProfile:
             where = f"events[{i}]"
             if not (math.isfinite(event.t) and 0.0 <= event.t <= _MAX_DURATION):
                 raise fail(f"{where}.t: must be a finite time >= 0 s, got {event.t!r}")
-            allowed = {"button": BUTTONS, "mode": MODES}.get(event.kind)
+            allowed = {"button": BUTTONS, "mode": MODE_KEYS}.get(event.kind)
             if allowed is None:
                 raise fail(f"{where}: kind must be 'button' or 'mode', got {event.kind!r}")
             if event.value not in allowed:
