@@ -50,7 +50,6 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from ltsc_control.conversions import (
-    StatusFlags,
     configuration_from_names,
     fill_joint_state,
     fill_pose_stamped,
@@ -68,8 +67,14 @@ from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import RecordThresholds
 from ltsc_control.core.robot_model import JOINT_NAMES, RobotParams
-from ltsc_control.core.scenario import Scenario, ScenarioParams, load_scenario, target_reached
+from ltsc_control.core.scenario import Scenario, ScenarioParams, load_scenario
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.control_cycle import (
+    LimitLatch,
+    RateSchedule,
+    WrenchWatchdog,
+    status_flags,
+)
 from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from ltsc_control.nodes.state_node import LIBRARY_QOS
@@ -261,7 +266,6 @@ class ControllerNode(LtscNode):
 
         # Loop <-> executor hand-over (the loop owns the controller and the scenario).
         self._requests: queue.SimpleQueue[_LoopRequest] = queue.SimpleQueue()
-        self._latest_wrench: tuple[np.ndarray, int] | None = None  # (wrench, cycle ns taken)
         self._stop = threading.Event()
         self._loop_alive = False
         self._library: RecordLibrary | None = None
@@ -278,6 +282,7 @@ class ControllerNode(LtscNode):
         # handle/wrench: taken by the loop (see module docstring), on a node of its own.
         self._wrench_subscription = WrenchSubscription(self, "handle/wrench", WRENCH_QOS)
         self._wrench_input = WrenchInput(self._wrench_subscription.take, self.get_logger().warning)
+        self._watchdog = WrenchWatchdog(node_params.wrench_timeout * 1e9)
         self.create_subscription(
             RecordedPoseArray, "recorded_poses", self._on_recorded_poses, LIBRARY_QOS
         )
@@ -501,6 +506,9 @@ class ControllerNode(LtscNode):
             request.done.set()
 
     def _run_loop(self) -> None:
+        """The control loop: read (deadline, requests, handle/wrench) → rule (watchdog,
+        step, limit latch) → write (joint_command, joint_states; ee_pose and status at their
+        rates). The rules are ``nodes/control_cycle.py``."""
         node_params = self._settings.get(ControllerNodeParams)
         refused = request_realtime(node_params.realtime_priority)
         if refused:
@@ -511,38 +519,30 @@ class ControllerNode(LtscNode):
         clock = DeadlineClock(period_ns)
         ros_clock = cast(ROSClock, self.get_clock())  # a Node's clock is a ROSClock
         wrench_input = self._wrench_input
-        zero = np.zeros(6)
+        watchdog = self._watchdog
+        limits = LimitLatch()
+        pose_schedule, status_schedule = RateSchedule(), RateSchedule()
         joint_state = JointState()
         joint_command = JointState()
         pose = PoseStamped()
         status = ControllerStatus()
         names = self._joint_names
-        limits = [False, False, False]  # joint, workspace, null-space since the last status
-        next_pose_ns = 0
-        next_status_ns = 0
         self._loop_alive = True
         try:
             while not self._stop.is_set():
+                # -- read
                 now = clock.wait()
                 stats.tick(now)
                 if not self._requests.empty():
                     self._drain_requests()
                 node_params = self._settings.get(ControllerNodeParams)
-                taken = wrench_input.take_latest(now)
-                if taken is not None:
-                    self._latest_wrench = (taken, now)
-                latest = self._latest_wrench
-                timeout_ns = node_params.wrench_timeout * 1e9
-                if latest is None or now - latest[1] > timeout_ns:
-                    stale, wrench = True, zero
-                else:
-                    stale, wrench = False, latest[0]
+                watchdog.timeout_ns = node_params.wrench_timeout * 1e9
+                wrench, stale = watchdog.update(wrench_input.take_latest(now), now)
+                # -- rule
                 result = self._controller.step(wrench)
-                limits[0] |= result.joint_limit
-                limits[1] |= result.workspace_limit
-                limits[2] |= result.null_space_limit
-                # The ROS clock is the system clock unless use_sim_time is on; Time from
-                # time_ns() costs 0.7 µs against 3 µs for Clock.now().to_msg().
+                limits.add(result)
+                # -- write. The ROS clock is the system clock unless use_sim_time is on;
+                # Time from time_ns() costs 0.7 µs against 3 µs for Clock.now().to_msg().
                 if ros_clock.ros_time_is_active:
                     stamp = ros_clock.now().to_msg()
                 else:
@@ -552,20 +552,27 @@ class ControllerNode(LtscNode):
                 self._joint_command_pub.publish(joint_command)
                 fill_joint_state(joint_state, stamp, names, result.q_cmd, result.qdot)
                 self._joint_state_pub.publish(joint_state)
-                if now >= next_pose_ns:
-                    next_pose_ns = now + int(1e9 / node_params.ee_pose_rate) - period_ns // 2
+                if pose_schedule.due(now, node_params.ee_pose_rate, period_ns):
                     self._ee_pose_pub.publish(
                         fill_pose_stamped(pose, self._controller.state, stamp)
                     )
-                if now >= next_status_ns:
-                    next_status_ns = now + int(1e9 / node_params.status_rate) - period_ns // 2
+                if status_schedule.due(now, node_params.status_rate, period_ns):
                     stats.overrun_ns = round(node_params.overrun_threshold * 1e9)
-                    flags = self._status_flags(latest, now, stale, limits)
+                    flags = status_flags(
+                        self._controller,
+                        scenario=self._scenario,
+                        collision=self._collision,
+                        watchdog=watchdog,
+                        stale=stale,
+                        wrench_input=wrench_input,
+                        limits=limits.take(),
+                        now_ns=now,
+                    )
                     self._status_pub.publish(fill_status(status, stamp, flags, stats.figures()))
-                    limits = [False, False, False]
                 new_period = round(self._settings.get(ControllerParams).cycle_time * 1e9)
                 if new_period != clock.period_ns:
                     clock.set_period(new_period)
+                    period_ns = new_period
         except Exception as exc:
             if self._stop.is_set() or not self.context.ok():
                 return  # shutting down: the context went first (Ctrl-C)
@@ -574,42 +581,6 @@ class ControllerNode(LtscNode):
         finally:
             self._loop_alive = False
             self._fail_pending_requests()
-
-    def _status_flags(
-        self, latest: tuple[np.ndarray, int] | None, now: int, stale: bool, limits: list[bool]
-    ) -> StatusFlags:
-        controller = self._controller
-        state = controller.state
-        scenario = self._scenario
-        reached = collision = False
-        if scenario is not None:
-            reached = target_reached(state.tip_position, state.tip_rotation, scenario)
-            collision = self._collision.in_collision(state.q, scenario.obstacles)
-        if latest is None:
-            message = "input stale: no handle/wrench received yet"
-        elif stale:
-            message = f"input stale: no fresh handle/wrench for {(now - latest[1]) * 1e-9:.3f} s"
-        else:
-            message = ""
-        wrench_input = self._wrench_input
-        if stale and wrench_input.malformed:
-            message += (
-                f"; {wrench_input.malformed} malformed handle/wrench messages rejected "
-                f"(last: {wrench_input.last_error})"
-            )
-        return StatusFlags(
-            mode=int(controller.mode),
-            joint_limit=limits[0],
-            workspace_limit=limits[1],
-            null_space_limit=limits[2],
-            recorded_count=controller.record_count,
-            target_reached=reached,
-            in_collision=collision,
-            input_stale=stale,
-            rejected_wrenches=wrench_input.rejected,
-            scenario=scenario.name if scenario else "",
-            message=message,
-        )
 
     def _fail_pending_requests(self) -> None:
         while True:
