@@ -43,7 +43,7 @@ from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.robot_model import TIP_FRAME
-from ltsc_control.core.twist import wrench_to_twist_unchecked
+from ltsc_control.core.twist import wrench_to_twist
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -168,7 +168,7 @@ class PinkStep:
         pin, dt = self._pin, self.dt
         configuration = self.configuration
         configuration.update(self.q)  # FK + Jacobians
-        twist = wrench_to_twist_unchecked(self.wrench, self.params)
+        twist = wrench_to_twist(self.wrench, self.params)
         current = configuration.get_transform_frame_to_world(TIP_FRAME)
         target = pin.SE3(
             pin.exp3(twist[3:] * dt) @ current.rotation, current.translation + twist[:3] * dt

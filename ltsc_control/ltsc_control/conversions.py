@@ -221,13 +221,6 @@ def fill_pose_stamped(
     return msg
 
 
-def pose_stamped_from_state(
-    state: KinematicState, stamp: Time, frame_id: str = BASE_FRAME
-) -> PoseStamped:
-    """The tip pose of a KinematicState as a PoseStamped in the base frame."""
-    return fill_pose_stamped(PoseStamped(), state, stamp, frame_id)
-
-
 def position_rotation_from_pose(pose: Pose) -> tuple[FloatArray, FloatArray]:
     """(position (3,) m, rotation (3, 3)) of a Pose; raises on a zero or non-finite quaternion."""
     p = pose.position

@@ -114,7 +114,7 @@ def test_closest_weighs_position_and_rotation_by_their_thresholds() -> None:
         [record(shift(0.12, 0, 0)), record(P0, rot("z", 20.0))]  # scores 0.8 and 0.475
     )
     assert lib.closest(P0, R0) == 1
-    assert lib.closest_record(P0, R0) == lib.records[1]
+    assert lib.closest(P0, R0.reshape(9)) == 1  # a flattened rotation is the same query
     assert RecordLibrary().closest(P0, R0) is None
 
 

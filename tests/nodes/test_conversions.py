@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import PoseStamped
 from ltsc_control.core.controller import ControllerParams
 from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import RobotKinematics
@@ -70,7 +71,7 @@ def test_library_round_trip_keeps_order_and_count() -> None:
 def test_pose_stamped_of_a_kinematic_state() -> None:
     kinematics = RobotKinematics.from_variant()
     state = kinematics.compute(np.radians([10, 30, -20, -90, 15, 60, 5]))
-    msg = cv.pose_stamped_from_state(state, cv.time_from_ns(1_500_000_000))
+    msg = cv.fill_pose_stamped(PoseStamped(), state, cv.time_from_ns(1_500_000_000))
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 500_000_000)
     position, rotation = cv.position_rotation_from_pose(msg.pose)
     np.testing.assert_allclose(position, state.tip_position, atol=1e-15)

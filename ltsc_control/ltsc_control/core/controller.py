@@ -45,7 +45,7 @@ from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.robot_model import RobotParams
-from ltsc_control.core.twist import TwistParams, wrench_to_twist_unchecked
+from ltsc_control.core.twist import TwistParams, wrench_to_twist
 
 FloatArray = npt.NDArray[np.float64]
 _P = TypeVar("_P")
@@ -442,22 +442,25 @@ class LearnedTaskSpaceController:
         (``laws``); J⁺, the projection, the limits and the integration are one compiled
         call (``cycle_kernel.joint_command``).
         """
-        w, rejected = self._read_wrench(wrench)
         state = self._state
         mode = self._mode
         workspace_limit = False
         record_index: int | None = None
         z: FloatArray | None = None  # naive law (Eq. 2): no reshaping
         if mode is Mode.NULL_SPACE:
+            w, rejected = self._read_wrench(wrench)
             twist = self._null_space.hold_twist(state, self._hold_position, self._hold_rotation)
             z = self._null_space.reshaping(state, w)
         else:
-            twist = wrench_to_twist_unchecked(w, self._params)  # v = c_p R f, ω = c_o R τ
+            try:  # v = c_p R f, ω = c_o R τ; it checks the wrench (once a cycle)
+                twist, rejected = wrench_to_twist(wrench, self._params), False
+            except (TypeError, ValueError, OverflowError):  # not a finite 6-vector: no force
+                twist, rejected = np.zeros(6), True
             workspace_limit = limit_workspace_velocity(
                 state.tip_position, twist[:3], self._ts, self._limit_params
             )
             if mode is Mode.LEARNED and self._library is not None:
-                record_index = self._library.closest_trusted(state.tip_position, state.tip_flat)
+                record_index = self._library.closest(state.tip_position, state.tip_rotation)
                 if record_index is not None:  # Eq. (3)–(5): z = −∇f toward the record
                     record = self._records[record_index]
                     z = self._learned.descent(
@@ -466,7 +469,8 @@ class LearnedTaskSpaceController:
         q_cmd, qdot, flags = self._joint_command(state, twist, z)
         if flags & _kernel.NON_FINITE:  # q_cmd = q̂ and q̇ = 0 already: never emit NaN/inf
             twist = np.zeros(6)
-        self._state = self._kinematics.compute_trusted(q_cmd.copy())
+        # q_cmd is finite (the compiled cycle guarantees it): no second check every cycle
+        self._state = self._kinematics.compute(q_cmd.copy(), check=False)
         velocity_limit = bool(flags & _kernel.VELOCITY_LIMIT)
         return StepResult(
             q_cmd=q_cmd,

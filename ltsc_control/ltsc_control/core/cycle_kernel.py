@@ -376,12 +376,19 @@ def closest_record(
     rotation_weight: float,
 ) -> tuple[int, float]:
     """(index, score) of the smallest score (see ``_record_score``) over the first ``count``
-    rows: a linear scan, ties to the lowest index; (-1, inf) if count is 0.
+    rows: a linear scan, ties to the lowest index; (-1, inf) if count is 0 or the query
+    pose is not finite (no score is compared then).
 
     positions (n, 3) m; rotations (n, 9) row-major flattened rotation matrices.
     """
     best = -1
     best_score = np.inf
+    for k in range(3):
+        if not np.isfinite(position[k]):
+            return best, best_score
+    for k in range(9):
+        if not np.isfinite(rotation[k]):
+            return best, best_score
     for i in range(count):
         score = _record_score(
             positions, rotations, i, position, rotation, position_weight, rotation_weight

@@ -12,9 +12,10 @@ thread its own instance.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -140,23 +141,22 @@ class RobotKinematics:
         arr = np.array(q, dtype=np.float64)
         if arr.shape != (self.nq,):
             raise ValueError(f"{name}: expected shape ({self.nq},), got {arr.shape}")
-        if not np.isfinite(arr).all():
+        # A NaN or inf makes the sum non-finite; a finite sum can still overflow: then look.
+        if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
             raise NonFiniteInputError(f"{name}: configuration is not finite: {arr.tolist()}")
         return arr
 
-    def compute(self, q: npt.ArrayLike) -> KinematicState:
-        """Kinematics of configuration ``q`` (rad) in one pinocchio pass.
+    def compute(self, q: npt.ArrayLike, *, check: bool = True) -> KinematicState:
+        """Kinematics of configuration ``q`` (rad, (nq,)) in one pinocchio pass.
 
         ``computeJointJacobians`` runs the forward kinematics and all joint Jacobians; the
         tip frame placement is then updated and both Jacobians read base-aligned.
+        check: ``q`` goes through :meth:`check_configuration` (raises on a wrong shape or
+        NaN/inf) and the state holds its own copy. ``check=False`` is for a q already known
+        to be a finite float64 array of shape (nq,), such as the controller's own command
+        every cycle: it is taken over as ``KinematicState.q`` (made read-only), unchecked.
         """
-        return self.compute_trusted(self.check_configuration(q))
-
-    def compute_trusted(self, qa: FloatArray) -> KinematicState:
-        """:meth:`compute` for a finite float64 array of shape (nq,), without the checks.
-
-        The array is taken over as ``KinematicState.q`` (made read-only): pass a copy.
-        """
+        qa = self.check_configuration(q) if check else cast(FloatArray, q)
         model, data = self._model, self._data
         pin.computeJointJacobians(model, data, qa)
         pin.updateFramePlacement(model, data, self._tip_id)

@@ -39,17 +39,6 @@ if TYPE_CHECKING:
     from ltsc_control.core.controller import ControllerParams
     from ltsc_control.core.kinematics import KinematicState
 
-__all__ = [
-    "LEARNED_GRADIENTS",
-    "LearnedLaw",
-    "NullSpaceLaw",
-    "damped_pseudo_inverse",
-    "joint_velocity",
-    "pose_error",
-    "pose_hold_twist",
-    "project_null_space",
-    "scale_to_max_abs",
-]
 
 FloatArray = npt.NDArray[np.float64]
 

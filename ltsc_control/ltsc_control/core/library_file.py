@@ -33,15 +33,6 @@ from ltsc_control.core.records import PoseRecord, RecordThresholds
 from ltsc_control.core.robot_model import JOINT_NAMES
 from ltsc_control.core.rotations import unit_quaternion
 
-__all__ = [
-    "LIBRARY_FORMAT",
-    "LIBRARY_VERSION",
-    "library_from_dict",
-    "library_to_dict",
-    "load_library",
-    "save_library",
-]
-
 LIBRARY_FORMAT = "ltsc-pose-library"
 LIBRARY_VERSION = 1
 

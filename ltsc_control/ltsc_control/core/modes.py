@@ -12,8 +12,6 @@ from enum import IntEnum
 
 from ltsc_control.core.errors import ParameterError
 
-__all__ = ["MODE_KEYS", "Mode"]
-
 
 class Mode(IntEnum):
     """Control mode (see the module docstring); the red button toggles NULL_SPACE and the

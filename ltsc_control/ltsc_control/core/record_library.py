@@ -18,7 +18,6 @@ Files: :mod:`~ltsc_control.core.library_file` (``save_library`` / ``load_library
 from __future__ import annotations
 
 import math
-import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -31,8 +30,6 @@ from ltsc_control.core import cycle_kernel as _kernel
 from ltsc_control.core.errors import LibraryFileError, NonFiniteInputError, ParameterError
 from ltsc_control.core.records import PoseRecord, RecordThresholds
 from ltsc_control.core.robot_model import JOINT_NAMES
-
-__all__ = ["AddResult", "RecordLibrary"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -233,10 +230,12 @@ class RecordLibrary:
     def closest(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> int | None:
         """Index of the record closest to a tip pose (base frame), or None if empty.
 
-        Closest = smallest score d_pos / position_threshold + d_rot / rotation_threshold
-        (the reading of Eq. 3-5 in ``shared/method.md``). Raises NonFiniteInputError for a
-        NaN/inf pose. Never builds anything (safe on the control thread): with an index
-        (:meth:`build_index`) it queries the k-d tree, else it scans every record.
+        position (3,) m; rotation (3, 3) or row-major flattened (9,). Closest = smallest score
+        d_pos / position_threshold + d_rot / rotation_threshold (the reading of Eq. 3-5 in
+        ``docs/method.md``); the record itself is ``library[index]``. Raises
+        NonFiniteInputError for a NaN/inf pose. Never builds anything (safe on the control
+        thread): with an index (:meth:`build_index`) it queries the k-d tree, else it scans
+        every record.
 
         **What is returned, exactly.** Every score is computed by the same compiled
         operations in the same order (``cycle_kernel._record_score``: differences, not the
@@ -258,36 +257,26 @@ class RecordLibrary:
         of the library, the linear scan is cheaper and is used). The candidates are then
         scored by the same compiled operations as the scan: the same index, bit for bit.
         """
-        n = len(self._records)
-        if not n:
+        if not self._records:
             return None
-        p = np.ascontiguousarray(position, dtype=np.float64).reshape(3)
-        r = np.ascontiguousarray(rotation, dtype=np.float64).reshape(9)
-        x, y, z = p.tolist()
-        pp = x * x + y * y + z * z  # Python floats: cheaper than numpy for 3 and 9 values
-        values = r.tolist()
-        rr = sum(map(operator.mul, values, values))
-        if not (math.isfinite(pp) and math.isfinite(rr)):  # NaN/inf in p or R (or |p| > 1e150)
+        # The control loop's call, every cycle: a float64 (3,) and (9,) pass through as they are.
+        p = np.ascontiguousarray(position, dtype=np.float64)
+        r = np.ascontiguousarray(rotation, dtype=np.float64)
+        if p.shape != (3,):
+            p = p.reshape(3)
+        if r.shape != (9,):
+            r = r.reshape(9)  # a (3, 3) matrix, row-major
+        index = self._index
+        if index is None:
+            best = self._closest_linear(p, r)  # the scan checks that the pose is finite
+        else:
+            pp, rr = float(p @ p), float(r @ r)
+            best = self._closest_indexed(index, p, r, pp, rr) if math.isfinite(pp + rr) else -1
+        if best < 0:  # NaN/inf in p or R (or |p| > 1e150: no score is finite)
             raise NonFiniteInputError(
                 f"closest: the pose must be finite, got p = {p.tolist()}, R = {r.tolist()}"
             )
-        index = self._index
-        if index is not None:
-            return self._closest_indexed(index, p, r, pp, rr)
-        return self._closest_linear(p, r)
-
-    def closest_trusted(self, position: FloatArray, flat_rotation: FloatArray) -> int | None:
-        """:meth:`closest` for a finite float64 position (3,) and row-major flattened
-        rotation (9,), both C-contiguous (e.g. the controller's own state), without the
-        conversions and checks: the control loop's call."""
-        if not self._records:
-            return None
-        index = self._index
-        if index is None:
-            return self._closest_linear(position, flat_rotation)
-        pp = float(position @ position)
-        rr = float(flat_rotation @ flat_rotation)
-        return self._closest_indexed(index, position, flat_rotation, pp, rr)
+        return best
 
     def _tolerance(self, pp: float, rr: float) -> float:
         """Score margin of :meth:`closest` for a query with |p|^2 = pp and |flat(R)|^2 = rr.
@@ -377,11 +366,6 @@ class RecordLibrary:
     def indexed(self) -> bool:
         """True when :meth:`closest` answers through a current k-d tree (:meth:`build_index`)."""
         return self._index is not None
-
-    def closest_record(self, position: npt.ArrayLike, rotation: npt.ArrayLike) -> PoseRecord | None:
-        """The record at :meth:`closest`, or None if the library is empty."""
-        index = self.closest(position, rotation)
-        return None if index is None else self._records[index]
 
     # -- changes -------------------------------------------------------------------------
 

@@ -29,8 +29,6 @@ from ltsc_control.core.rotations import (
     rotation_to_quaternion,
 )
 
-__all__ = ["PoseRecord", "RecordThresholds", "pose_dissimilarity", "too_close"]
-
 FloatArray = npt.NDArray[np.float64]
 
 

@@ -23,19 +23,6 @@ import pinocchio as pin
 
 from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 
-__all__ = [
-    "MIN_QUATERNION_NORM",
-    "check_rotation_matrix",
-    "quaternion_to_rotation",
-    "quaternion_xyzw",
-    "rotation_to_quaternion",
-    "rotation_to_wxyz",
-    "rotation_vector",
-    "rpy_to_rotation",
-    "unit_quaternion",
-    "wxyz_to_rotation",
-]
-
 FloatArray = npt.NDArray[np.float64]
 
 MIN_QUATERNION_NORM = 1e-9  # below this a quaternion has no direction: rejected

@@ -116,13 +116,6 @@ def saturate_norm(vector: FloatArray, limit: float) -> bool:
     return True
 
 
-def rotate_wrench_to_base(wrench: npt.ArrayLike, params: TwistParams) -> FloatArray:
-    """Handle wrench [f; τ] (N, N·m) expressed in the base frame, shape (6,)."""
-    w = np.asarray(wrench, dtype=np.float64).reshape(6)
-    R = params.handle_rotation
-    return np.concatenate((R @ w[:3], R @ w[3:]))
-
-
 def wrench_to_twist(wrench: npt.ArrayLike, params: TwistParams) -> FloatArray:
     """Commanded tip twist [v (m/s); ω (rad/s)] in the base frame from a handle wrench.
 
@@ -133,15 +126,11 @@ def wrench_to_twist(wrench: npt.ArrayLike, params: TwistParams) -> FloatArray:
     w = np.asarray(wrench, dtype=np.float64)
     if w.shape != (6,):
         raise ValueError(f"wrench: expected shape (6,), got {w.shape}")
-    if not np.isfinite(w).all():
+    # Six scalars: plain float arithmetic is several times cheaper than numpy calls here
+    # (the controller calls this every cycle). A NaN/inf makes the sum non-finite.
+    if not math.isfinite(sum(w.tolist())) and not np.isfinite(w).all():
         raise NonFiniteInputError(f"wrench: must be finite, got {w.tolist()}")
-    return wrench_to_twist_unchecked(w, params)
-
-
-def wrench_to_twist_unchecked(w: FloatArray, params: TwistParams) -> FloatArray:
-    """:func:`wrench_to_twist` for a wrench already known to be a finite float (6,) array."""
     twist: FloatArray = params.wrench_to_twist_matrix @ w
-    # Six scalars: plain float arithmetic is several times cheaper than numpy calls here.
     vx, vy, vz, wx, wy, wz = twist.tolist()
     linear = vx * vx + vy * vy + vz * vz
     angular = wx * wx + wy * wy + wz * wz
