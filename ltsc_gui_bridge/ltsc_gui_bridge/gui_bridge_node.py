@@ -425,7 +425,11 @@ class GuiBridgeNode(LtscNode):
             )
 
     def _report(self, ok: bool, text: str) -> None:
-        (self.get_logger().info if ok else self.get_logger().warning)(text)
+        # Two call sites: rclpy refuses one call site logging at two severities.
+        if ok:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         if self.gui is not None:
             self.gui.show_message(text, ok=ok)
 

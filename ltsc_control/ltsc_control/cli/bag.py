@@ -79,9 +79,11 @@ def _stop_on_signals() -> Iterator[_StopFlag]:
 def _ros_node(name: str) -> Iterator[Any]:
     """An rclpy context and node with no rclpy signal handlers (we handle the signals)."""
     import rclpy
+    from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import try_shutdown
 
-    context = rclpy.Context()
+    context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = rclpy.create_node(name, context=context, start_parameter_services=False)
@@ -90,7 +92,7 @@ def _ros_node(name: str) -> Iterator[Any]:
         finally:
             node.destroy_node()
     finally:
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
 
 
 # --- QoS between rclpy and rosbags ------------------------------------------------------------

@@ -56,6 +56,7 @@ class DemoMonitor:
     def __init__(self, namespace: str, scenario: Any, out: TextIO) -> None:
         import rclpy
         from geometry_msgs.msg import PoseStamped
+        from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
@@ -66,7 +67,7 @@ class DemoMonitor:
         self._out = out
         self._latest = _Latest()
         self._lock = threading.Lock()
-        self.context = rclpy.Context()
+        self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(
             "ltsc_demo_monitor", namespace=namespace, context=self.context
@@ -173,9 +174,9 @@ class DemoMonitor:
             )
 
     def close(self) -> None:
-        import rclpy
+        from rclpy.utilities import try_shutdown
 
-        rclpy.try_shutdown(context=self.context)
+        try_shutdown(context=self.context)
         self._thread.join(timeout=2.0)
 
 

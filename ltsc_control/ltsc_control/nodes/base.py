@@ -39,9 +39,11 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
 
 from ltsc_control.conversions import (
     parameter_default,
@@ -188,6 +190,16 @@ class LtscNode(Node):
     HANDLES_SIGNALS = False
     DESCRIPTION: ClassVar[NodeDescription | None] = None  # the node module's DESCRIPTION
 
+    # rclpy's own methods, annotated for the type checker (rclpy leaves these unannotated).
+    def get_logger(self) -> RcutilsLogger:
+        """The node's logger."""
+        logger: RcutilsLogger = Node.get_logger(self)
+        return logger
+
+    def destroy_node(self) -> None:
+        """Destroy the node's entities and the node itself (rclpy's ``Node.destroy_node``)."""
+        Node.destroy_node(self)
+
     def request_shutdown(self) -> None:
         """Ask :meth:`spin` to return (Ctrl-C / SIGTERM when HANDLES_SIGNALS is set)."""
         self.shutdown_requested.set()
@@ -274,7 +286,7 @@ def run_node(factory: Callable[[], LtscNode], args: list[str] | None = None) -> 
         if node is not None:
             node.close()
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     if own_signals and node is not None:
         # Everything is closed and flushed; skip interpreter finalization, where the
         # EventsExecutor's C++ destructor can still find its thread joinable and abort
