@@ -41,8 +41,13 @@ from benchlib import Report, Target, print_table, print_targets, summary_us
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.record_library import RecordLibrary
-from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
-from ltsc_control.resources import resource_path
+from ltsc_control.core.scenario import (
+    DEFAULT_SCENARIO_FILE,
+    Scenario,
+    load_scenario,
+    target_reached,
+)
+from ltsc_control.resources import resolve_scenario_file, resource_path
 from ltsc_ftsensor_sim.sensor.force_profile import ForceProfile
 from ltsc_ftsensor_sim.sensor.median_filter import MovingMedianFilter
 from ltsc_ftsensor_sim.sensor.mini45 import Mini45Model, Mini45Params
@@ -241,7 +246,8 @@ def main(argv: list[str] | None = None) -> int:
     seconds = 60.0 * args.minutes if args.minutes else (20.0 if args.quick else 600.0)
 
     profile_path = resource_path("ltsc_ftsensor_sim", "config/profiles/paper_demo.yaml")
-    scenario_path = resource_path("ltsc_control", "scenarios/paper.yaml")
+    scenario_path = resolve_scenario_file(DEFAULT_SCENARIO_FILE)
+    assert scenario_path is not None
     profile = ForceProfile.load(profile_path)
     scenario = load_scenario(scenario_path)
     params = ControllerParams(

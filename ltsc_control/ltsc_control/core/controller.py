@@ -40,7 +40,7 @@ from ltsc_control.core.limits import (
     check_workspace_box,
     limit_workspace_velocity,
 )
-from ltsc_control.core.modes import Mode
+from ltsc_control.core.modes import Mode as Mode  # the one Mode, also importable from here
 from ltsc_control.core.params import param, validate_fields
 from ltsc_control.core.record_library import RecordLibrary
 from ltsc_control.core.records import PoseRecord
