@@ -1,6 +1,7 @@
 """The one place where core types meet ROS messages and parameters.
 
 Core types (numpy arrays, :class:`~ltsc_control.core.records.PoseRecord`,
+:class:`~ltsc_control.core.record_library.RecordLibrary`,
 :class:`~ltsc_control.core.kinematics.KinematicState`, parameter dataclasses) on one side;
 ltsc_msgs / geometry_msgs / sensor_msgs messages and rcl parameters on the other. Nodes call
 these functions and contain no conversion code of their own. Units are SI, poses in the
@@ -18,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -26,15 +26,12 @@ from sensor_msgs.msg import JointState
 
 from ltsc_control.core.errors import LtscError, NonFiniteInputError, ParameterError
 from ltsc_control.core.kinematics import KinematicState
+from ltsc_control.core.modes import Mode
 from ltsc_control.core.params import ParamInfo
-from ltsc_control.core.records import (
-    PoseRecord,
-    RecordLibrary,
-    RecordThresholds,
-    quaternion_to_rotation,
-    rotation_to_quaternion,
-)
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord, RecordThresholds
 from ltsc_control.core.robot_model import BASE_FRAME, JOINT_NAMES
+from ltsc_control.core.rotations import quaternion_to_rotation, quaternion_xyzw
 from ltsc_msgs.msg import ControllerStatus, RecordedPose, RecordedPoseArray
 
 FloatArray = npt.NDArray[np.float64]
@@ -88,20 +85,6 @@ def parameter_type_name(parameter_type_id: int) -> str:
     return _TYPE_NAMES.get(parameter_type_id, f"type {parameter_type_id}")
 
 
-def _constraints(info: ParamInfo) -> str:
-    parts = []
-    unit = f" {info.unit}" if info.unit else ""
-    if info.minimum is not None:
-        parts.append(f"{'>' if info.exclusive_minimum else '>='} {info.minimum:g}{unit}")
-    if info.maximum is not None:
-        parts.append(f"<= {info.maximum:g}{unit}")
-    if info.length is not None:
-        parts.append(f"{info.length} values")
-    if info.choices is not None:
-        parts.append("one of " + ", ".join(str(c) for c in info.choices))
-    return "; ".join(parts)
-
-
 def parameter_descriptor(info: ParamInfo, *, read_only: bool = False) -> ParameterDescriptor:
     """A ParameterDescriptor whose description carries the unit and the paper equation."""
     text = info.description
@@ -113,7 +96,7 @@ def parameter_descriptor(info: ParamInfo, *, read_only: bool = False) -> Paramet
         name=info.name,
         type=parameter_type(info),
         description=text,
-        additional_constraints=_constraints(info),
+        additional_constraints=info.bounds(with_unit=True),
         read_only=read_only,
     )
 
@@ -213,11 +196,11 @@ def wrench_from_cdr(data: bytes) -> FloatArray:
 def pose_from_arrays(position: npt.ArrayLike, rotation: npt.ArrayLike) -> Pose:
     """geometry_msgs/Pose of a position (m) and rotation matrix (3, 3)."""
     p = np.asarray(position, dtype=np.float64)
-    x, y, z, w = rotation_to_quaternion(rotation)
+    x, y, z, w = quaternion_xyzw(rotation)
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = float(p[0]), float(p[1]), float(p[2])
     o = pose.orientation
-    o.x, o.y, o.z, o.w = float(x), float(y), float(z), float(w)
+    o.x, o.y, o.z, o.w = x, y, z, w
     return pose
 
 
@@ -233,23 +216,9 @@ def fill_pose_stamped(
         float(p[1]),
         float(p[2]),
     )
-    x, y, z, w = _fast_quaternion(state.tip_rotation)
     o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = x, y, z, w
+    o.x, o.y, o.z, o.w = quaternion_xyzw(state.tip_rotation)  # closed form: no leak (rotations)
     return msg
-
-
-def _fast_quaternion(rotation: FloatArray) -> tuple[float, float, float, float]:
-    """(x, y, z, w), w >= 0, of a rotation matrix via pinocchio (C++: ~10x faster, per cycle)."""
-    x, y, z, w = (float(v) for v in pin.Quaternion(rotation).coeffs())
-    return (x, y, z, w) if w >= 0.0 else (-x, -y, -z, -w)
-
-
-def pose_stamped_from_state(
-    state: KinematicState, stamp: Time, frame_id: str = BASE_FRAME
-) -> PoseStamped:
-    """The tip pose of a KinematicState as a PoseStamped in the base frame."""
-    return fill_pose_stamped(PoseStamped(), state, stamp, frame_id)
 
 
 def position_rotation_from_pose(pose: Pose) -> tuple[FloatArray, FloatArray]:
@@ -415,7 +384,7 @@ def fill_status(
     msg.header.stamp = stamp
     msg.header.frame_id = BASE_FRAME
     msg.mode = int(flags.mode)
-    msg.task_space = int(flags.mode) != ControllerStatus.NULL_SPACE
+    msg.task_space = int(flags.mode) != Mode.NULL_SPACE
     msg.joint_limit = bool(flags.joint_limit)
     msg.workspace_limit = bool(flags.workspace_limit)
     msg.null_space_limit = bool(flags.null_space_limit)

@@ -24,7 +24,7 @@ _HEADER_OFFSET = 4  # after the CDR encapsulation
 _FRAME_OFFSET = _HEADER_OFFSET + 12  # stamp (8 bytes) and the frame_id length (4)
 
 DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as every diagnostics consumer expects
-DIAGNOSTICS_QOS = QoSProfile(  # type: ignore[no-untyped-call]
+DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,

@@ -42,8 +42,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from ltsc_control.core.errors import ParameterError
-from ltsc_control.core.params import describe
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.nodes.loop_timing import request_realtime
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
@@ -62,10 +62,15 @@ from ltsc_ftsensor_sim.conversions import (
 )
 from ltsc_ftsensor_sim.netft.params import NetFtRdtParams
 from ltsc_ftsensor_sim.netft.rdt import Command, RdtStream, describe_status, encode_request
-from ltsc_ftsensor_sim.params_yaml import NETFT_RDT
 
-NODE_NAME = NETFT_RDT.name
-PARAMETER_CLASSES = NETFT_RDT.classes
+_PARAMETER_CLASSES = (NetFtRdtParams,)
+DESCRIPTION = NodeDescription(
+    name="netft_rdt",
+    package="ltsc_ftsensor_sim",
+    executable="netft_rdt_node",
+    parameter_classes=_PARAMETER_CLASSES,
+    read_only=parameter_names(*_PARAMETER_CLASSES),  # all: read once at start-up
+)
 OUTPUT_TOPIC, BIAS_SERVICE = "handle/wrench_raw", "netft/bias"
 OUTPUT_QOS = qos_profile_sensor_data  # as the simulator's handle/wrench_raw
 DATAGRAM_BUFFER = 65536  # bytes: the largest UDP datagram
@@ -78,12 +83,11 @@ SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33)  # Linux's number; Python
 class NetFtRdtNode(LtscNode):
     """The Net F/T client (see the module docstring)."""
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        names = [info.name for cls in PARAMETER_CLASSES for info in describe(cls)]
-        self._settings = DataclassParameters(self, PARAMETER_CLASSES, read_only=names)
+        super().__init__(DESCRIPTION.name)
+        self._settings = DataclassParameters.of(self, DESCRIPTION)
         params = self._params = self._settings.get(NetFtRdtParams)
         self._stream = RdtStream(params.scale())
         try:
@@ -448,7 +452,7 @@ def main(args: list[str] | None = None) -> int:
         nodes.append(node)
         return node
 
-    factory.NODE_NAME = NODE_NAME  # type: ignore[attr-defined]  # named in start-up errors
+    factory.DESCRIPTION = DESCRIPTION  # type: ignore[attr-defined]  # named in start-up errors
     status = run_node(factory, args)
     if status == 0 and nodes and nodes[0].failure is not None:
         return 1

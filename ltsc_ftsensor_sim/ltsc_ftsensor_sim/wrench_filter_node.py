@@ -41,8 +41,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from ltsc_control.conversions import MalformedMessageError
-from ltsc_control.core.params import describe
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.nodes.loop_timing import DeadlineClock, request_realtime
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -59,14 +59,19 @@ from ltsc_ftsensor_sim.conversions import (
     diagnostic_status,
     wrench_stamped_from_cdr,
 )
-from ltsc_ftsensor_sim.params_yaml import WRENCH_FILTER
 from ltsc_ftsensor_sim.raw_input import TimedWrenchSubscription
 from ltsc_ftsensor_sim.sensor.median_filter import MedianFilterParams
 from ltsc_ftsensor_sim.sensor.wrench_filter import TareError, WrenchFilter, WrenchFilterParams
 from ltsc_ftsensor_sim.wrench_filter_params import WrenchFilterNodeParams
 
-NODE_NAME = WRENCH_FILTER.name
-PARAMETER_CLASSES = WRENCH_FILTER.classes
+_PARAMETER_CLASSES = (WrenchFilterNodeParams, WrenchFilterParams, MedianFilterParams)
+DESCRIPTION = NodeDescription(
+    name="wrench_filter",
+    package="ltsc_ftsensor_sim",
+    executable="wrench_filter_node",
+    parameter_classes=_PARAMETER_CLASSES,
+    read_only=parameter_names(*_PARAMETER_CLASSES),  # all: read once at start-up
+)
 INPUT_TOPIC, OUTPUT_TOPIC, TARE_SERVICE = "handle/wrench_raw", "handle/wrench", "handle/tare"
 OUTPUT_QOS = qos_profile_sensor_data  # as the controller subscribes, as the simulator publishes
 GIL_SWITCH_INTERVAL = 2e-4  # s: the filter thread gets the GIL back within 0.2 ms, not 5 ms
@@ -78,18 +83,17 @@ RATE_WINDOW_NS = 1_000_000_000  # the input rate is measured over at least 1 s
 class WrenchFilterNode(LtscNode):
     """The filter stage between a raw wrench stream and the controller (module docstring)."""
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        names = [info.name for cls in PARAMETER_CLASSES for info in describe(cls)]
-        self._settings = DataclassParameters(self, PARAMETER_CLASSES, read_only=names)
+        super().__init__(DESCRIPTION.name)
+        self._settings = DataclassParameters.of(self, DESCRIPTION)
         self._params = self._settings.get(WrenchFilterNodeParams)
         self._stage = WrenchFilter(
             self._settings.get(WrenchFilterParams), self._settings.get(MedianFilterParams)
         )
         self._lock = threading.Lock()  # the stage: filter thread and tare service
-        input_qos = QoSProfile(  # type: ignore[no-untyped-call]
+        input_qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
             depth=self._params.input_depth,
             reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -370,7 +374,7 @@ def main(args: list[str] | None = None) -> int:
         nodes.append(node)
         return node
 
-    factory.NODE_NAME = NODE_NAME  # type: ignore[attr-defined]  # named in start-up errors
+    factory.DESCRIPTION = DESCRIPTION  # type: ignore[attr-defined]  # named in start-up errors
     status = run_node(factory, args)
     if status == 0 and nodes and nodes[0].failure is not None:
         return 1

@@ -2,59 +2,24 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-import yaml
 from ltsc_control.core.errors import ParameterError
-from ltsc_control.core.params import describe, from_mapping, to_mapping
+from ltsc_control.core.params import from_mapping
 from ltsc_ftsensor_sim.netft.params import NetFtRdtParams
-from ltsc_ftsensor_sim.params_yaml import (
-    GENERATED,
-    NETFT_RDT,
-    WRENCH_FILTER,
-    NodeFacts,
-    render_defaults,
-)
 from ltsc_ftsensor_sim.wrench_filter_params import WrenchFilterNodeParams
 
-CONFIG = Path(__file__).resolve().parents[2] / "ltsc_ftsensor_sim" / "config"
 
+def test_the_optional_nodes_are_known_with_their_descriptions() -> None:
+    """ltsc params (dump, defaults) and tests/nodes/test_params_yaml.py cover them."""
+    from ltsc_control.cli.launch import known_nodes
 
-@pytest.mark.parametrize("node", GENERATED, ids=lambda n: n.name)
-def test_committed_yaml_is_the_rendered_defaults(node: NodeFacts) -> None:
-    path = CONFIG / Path(node.params_file).name
-    assert path.read_text(encoding="utf-8") == render_defaults(node), (
-        f"{path.name} is stale: run `python -m ltsc_ftsensor_sim.params_yaml`"
-    )
-
-
-@pytest.mark.parametrize("node", GENERATED, ids=lambda n: n.name)
-def test_yaml_values_are_the_defaults_and_validate(node: NodeFacts) -> None:
-    facts = node
-    path = CONFIG / Path(facts.params_file).name
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    values = data[f"/**/{facts.name}"]["ros__parameters"]
-    expected: dict = {}
-    for cls in facts.classes:
-        expected.update(to_mapping(cls()))
-        names = {info.name for info in describe(cls)}
-        assert from_mapping(cls, {k: v for k, v in values.items() if k in names}) == cls()
-    assert values == expected
-    names = [info.name for cls in facts.classes for info in describe(cls)]
-    assert len(names) == len(set(names)), "a name declared twice in one node"
-
-
-def test_the_nodes_declare_their_facts() -> None:
     from ltsc_ftsensor_sim import netft_rdt_node, wrench_filter_node
 
-    declared = {
-        node.NODE_NAME: node.PARAMETER_CLASSES for node in (wrench_filter_node, netft_rdt_node)
-    }
-    assert declared == {
-        WRENCH_FILTER.name: WRENCH_FILTER.classes,
-        NETFT_RDT.name: NETFT_RDT.classes,
-    }
+    names = {node.name: node for node in known_nodes()}
+    assert names["wrench_filter"] is wrench_filter_node.DESCRIPTION
+    assert names["netft_rdt"] is netft_rdt_node.DESCRIPTION
+    assert wrench_filter_node.DESCRIPTION.executable == "wrench_filter_node"
+    assert netft_rdt_node.DESCRIPTION.parameter_classes == (NetFtRdtParams,)
 
 
 @pytest.mark.parametrize(

@@ -192,6 +192,7 @@ def simulate(
     """Run the in-silico study (ltsc_ftsensor_sim.operator.study), write DIR/study.csv and
     DIR/participants.json, print the per-participant table and analyse the durations."""
     from ltsc_ftsensor_sim.operator import study as in_silico  # lazy: another package
+    from ltsc_ftsensor_sim.operator.closed_loop import ClosedLoopParams
 
     from ltsc_control.core.params import from_mapping
     from ltsc_control.resources import resource_path
@@ -200,7 +201,7 @@ def simulate(
     try:
         scenario_file = Path(scenario) if scenario else resource_path(*PAPER_SCENARIO)
         loop = from_mapping(
-            in_silico.ClosedLoopParams, {} if time_limit is None else {"time_limit": time_limit}
+            ClosedLoopParams, {} if time_limit is None else {"time_limit": time_limit}
         )
         config = in_silico.StudyConfig(
             scenario_file=str(scenario_file), learned_gradient=gradient, loop=loop

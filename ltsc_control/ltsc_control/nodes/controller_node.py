@@ -50,7 +50,6 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from ltsc_control.conversions import (
-    StatusFlags,
     configuration_from_names,
     fill_joint_state,
     fill_pose_stamped,
@@ -60,23 +59,29 @@ from ltsc_control.conversions import (
     time_from_ns,
 )
 from ltsc_control.core.collision import ArmCollisionModel
-from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
+from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController
 from ltsc_control.core.errors import LtscError, ParameterError, ScenarioError
 from ltsc_control.core.kinematics import RobotKinematics
+from ltsc_control.core.modes import Mode
 from ltsc_control.core.params import param, validate_fields
-from ltsc_control.core.records import RecordLibrary, RecordThresholds
-from ltsc_control.core.robot_model import JOINT_NAMES
-from ltsc_control.core.scenario import Scenario, load_scenario, target_reached
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import RecordThresholds
+from ltsc_control.core.robot_model import JOINT_NAMES, RobotParams
+from ltsc_control.core.scenario import Scenario, ScenarioParams, load_scenario
 from ltsc_control.nodes.base import DataclassParameters, LtscNode, run_node
+from ltsc_control.nodes.control_cycle import (
+    LimitLatch,
+    RateSchedule,
+    WrenchWatchdog,
+    status_flags,
+)
+from ltsc_control.nodes.description import NodeDescription, parameter_names
 from ltsc_control.nodes.loop_timing import DeadlineClock, LoopStatistics, request_realtime
 from ltsc_control.nodes.state_node import LIBRARY_QOS
 from ltsc_control.nodes.wrench_input import WrenchInput, WrenchSubscription
 from ltsc_control.resources import resolve_scenario_file
 from ltsc_msgs.msg import ControllerStatus, RecordedPoseArray
 from ltsc_msgs.srv import AddRecord, LoadScenario, RecordPose, SetConfiguration, SetMode
-
-NODE_NAME = "controller"
-DEFAULT_SCENARIO = "package://ltsc_control/scenarios/paper.yaml"
 
 # Commands and state out, every cycle: reliable (a best-effort subscriber matches it too),
 # 100 samples (0.1 s at 1 kHz) kept for a subscriber that is briefly late to acknowledge.
@@ -110,12 +115,6 @@ class ControllerNodeParams:
         minimum=-math.pi,
         maximum=math.pi,
         length=7,
-    )
-    scenario_file: str = param(
-        DEFAULT_SCENARIO,
-        unit="",
-        description="scenario YAML for target_reached / in_collision and the initial "
-        "configuration; package://<pkg>/<path> is looked up in the package; empty: none",
     )
     wrench_timeout: float = param(
         0.05,
@@ -197,15 +196,20 @@ class ControllerNodeParams:
         validate_fields(self)
 
 
-READ_ONLY = (
-    "robot_variant",
-    "endoscope_length",
-    "initial_configuration",
-    "realtime_priority",
-    "switch_interval",
-    "executor",
-    "stats_window",
-    "publish_robot_description",
+DESCRIPTION = NodeDescription(
+    name="controller",
+    package="ltsc_control",
+    executable="controller_node",
+    parameter_classes=(ControllerParams, RecordThresholds, ScenarioParams, ControllerNodeParams),
+    read_only=(
+        *parameter_names(RobotParams),
+        "initial_configuration",
+        "realtime_priority",
+        "switch_interval",
+        "executor",
+        "stats_window",
+        "publish_robot_description",
+    ),
 )
 
 
@@ -230,15 +234,12 @@ class ControllerNode(LtscNode):
 
     HANDLES_SIGNALS = True  # the EventsExecutor must be shut down before the context
 
-    NODE_NAME = NODE_NAME
+    DESCRIPTION = DESCRIPTION
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self._settings = DataclassParameters(
-            self,
-            [ControllerParams, RecordThresholds, ControllerNodeParams],
-            read_only=READ_ONLY,
-            on_change=self._on_parameters_changed,
+        super().__init__(DESCRIPTION.name)
+        self._settings = DataclassParameters.of(
+            self, DESCRIPTION, on_change=self._on_parameters_changed
         )
         node_params = self._settings.get(ControllerNodeParams)
         params = self._settings.get(ControllerParams)
@@ -248,7 +249,9 @@ class ControllerNode(LtscNode):
             params.robot_variant, endoscope_length=params.endoscope_length
         )
         self._collision = ArmCollisionModel.from_kinematics(self._kinematics)
-        self._scenario = self._load_scenario_parameter(node_params.scenario_file)
+        self._scenario = self._load_scenario_parameter(
+            self._settings.get(ScenarioParams).scenario_file
+        )
         q_initial = (
             self._scenario.initial_configuration
             if self._scenario is not None
@@ -263,7 +266,6 @@ class ControllerNode(LtscNode):
 
         # Loop <-> executor hand-over (the loop owns the controller and the scenario).
         self._requests: queue.SimpleQueue[_LoopRequest] = queue.SimpleQueue()
-        self._latest_wrench: tuple[np.ndarray, int] | None = None  # (wrench, cycle ns taken)
         self._stop = threading.Event()
         self._loop_alive = False
         self._library: RecordLibrary | None = None
@@ -280,6 +282,7 @@ class ControllerNode(LtscNode):
         # handle/wrench: taken by the loop (see module docstring), on a node of its own.
         self._wrench_subscription = WrenchSubscription(self, "handle/wrench", WRENCH_QOS)
         self._wrench_input = WrenchInput(self._wrench_subscription.take, self.get_logger().warning)
+        self._watchdog = WrenchWatchdog(node_params.wrench_timeout * 1e9)
         self.create_subscription(
             RecordedPoseArray, "recorded_poses", self._on_recorded_poses, LIBRARY_QOS
         )
@@ -446,7 +449,7 @@ class ControllerNode(LtscNode):
     def _on_load_scenario(
         self, request: LoadScenario.Request, response: LoadScenario.Response
     ) -> Any:
-        value = request.path or self._settings.get(ControllerNodeParams).scenario_file
+        value = request.path or self._settings.get(ScenarioParams).scenario_file
         try:
             path = resolve_scenario_file(value)
             scenario = None if path is None else self._read_scenario(path)
@@ -503,6 +506,9 @@ class ControllerNode(LtscNode):
             request.done.set()
 
     def _run_loop(self) -> None:
+        """The control loop: read (deadline, requests, handle/wrench) → rule (watchdog,
+        step, limit latch) → write (joint_command, joint_states; ee_pose and status at their
+        rates). The rules are ``nodes/control_cycle.py``."""
         node_params = self._settings.get(ControllerNodeParams)
         refused = request_realtime(node_params.realtime_priority)
         if refused:
@@ -513,38 +519,30 @@ class ControllerNode(LtscNode):
         clock = DeadlineClock(period_ns)
         ros_clock = cast(ROSClock, self.get_clock())  # a Node's clock is a ROSClock
         wrench_input = self._wrench_input
-        zero = np.zeros(6)
+        watchdog = self._watchdog
+        limits = LimitLatch()
+        pose_schedule, status_schedule = RateSchedule(), RateSchedule()
         joint_state = JointState()
         joint_command = JointState()
         pose = PoseStamped()
         status = ControllerStatus()
         names = self._joint_names
-        limits = [False, False, False]  # joint, workspace, null-space since the last status
-        next_pose_ns = 0
-        next_status_ns = 0
         self._loop_alive = True
         try:
             while not self._stop.is_set():
+                # -- read
                 now = clock.wait()
                 stats.tick(now)
                 if not self._requests.empty():
                     self._drain_requests()
                 node_params = self._settings.get(ControllerNodeParams)
-                taken = wrench_input.take_latest(now)
-                if taken is not None:
-                    self._latest_wrench = (taken, now)
-                latest = self._latest_wrench
-                timeout_ns = node_params.wrench_timeout * 1e9
-                if latest is None or now - latest[1] > timeout_ns:
-                    stale, wrench = True, zero
-                else:
-                    stale, wrench = False, latest[0]
+                watchdog.timeout_ns = node_params.wrench_timeout * 1e9
+                wrench, stale = watchdog.update(wrench_input.take_latest(now), now)
+                # -- rule
                 result = self._controller.step(wrench)
-                limits[0] |= result.joint_limit
-                limits[1] |= result.workspace_limit
-                limits[2] |= result.null_space_limit
-                # The ROS clock is the system clock unless use_sim_time is on; Time from
-                # time_ns() costs 0.7 µs against 3 µs for Clock.now().to_msg().
+                limits.add(result)
+                # -- write. The ROS clock is the system clock unless use_sim_time is on;
+                # Time from time_ns() costs 0.7 µs against 3 µs for Clock.now().to_msg().
                 if ros_clock.ros_time_is_active:
                     stamp = ros_clock.now().to_msg()
                 else:
@@ -554,20 +552,27 @@ class ControllerNode(LtscNode):
                 self._joint_command_pub.publish(joint_command)
                 fill_joint_state(joint_state, stamp, names, result.q_cmd, result.qdot)
                 self._joint_state_pub.publish(joint_state)
-                if now >= next_pose_ns:
-                    next_pose_ns = now + int(1e9 / node_params.ee_pose_rate) - period_ns // 2
+                if pose_schedule.due(now, node_params.ee_pose_rate, period_ns):
                     self._ee_pose_pub.publish(
                         fill_pose_stamped(pose, self._controller.state, stamp)
                     )
-                if now >= next_status_ns:
-                    next_status_ns = now + int(1e9 / node_params.status_rate) - period_ns // 2
+                if status_schedule.due(now, node_params.status_rate, period_ns):
                     stats.overrun_ns = round(node_params.overrun_threshold * 1e9)
-                    flags = self._status_flags(latest, now, stale, limits)
+                    flags = status_flags(
+                        self._controller,
+                        scenario=self._scenario,
+                        collision=self._collision,
+                        watchdog=watchdog,
+                        stale=stale,
+                        wrench_input=wrench_input,
+                        limits=limits.take(),
+                        now_ns=now,
+                    )
                     self._status_pub.publish(fill_status(status, stamp, flags, stats.figures()))
-                    limits = [False, False, False]
                 new_period = round(self._settings.get(ControllerParams).cycle_time * 1e9)
                 if new_period != clock.period_ns:
                     clock.set_period(new_period)
+                    period_ns = new_period
         except Exception as exc:
             if self._stop.is_set() or not self.context.ok():
                 return  # shutting down: the context went first (Ctrl-C)
@@ -576,42 +581,6 @@ class ControllerNode(LtscNode):
         finally:
             self._loop_alive = False
             self._fail_pending_requests()
-
-    def _status_flags(
-        self, latest: tuple[np.ndarray, int] | None, now: int, stale: bool, limits: list[bool]
-    ) -> StatusFlags:
-        controller = self._controller
-        state = controller.state
-        scenario = self._scenario
-        reached = collision = False
-        if scenario is not None:
-            reached = target_reached(state.tip_position, state.tip_rotation, scenario)
-            collision = self._collision.in_collision(state.q, scenario.obstacles)
-        if latest is None:
-            message = "input stale: no handle/wrench received yet"
-        elif stale:
-            message = f"input stale: no fresh handle/wrench for {(now - latest[1]) * 1e-9:.3f} s"
-        else:
-            message = ""
-        wrench_input = self._wrench_input
-        if stale and wrench_input.malformed:
-            message += (
-                f"; {wrench_input.malformed} malformed handle/wrench messages rejected "
-                f"(last: {wrench_input.last_error})"
-            )
-        return StatusFlags(
-            mode=int(controller.mode),
-            joint_limit=limits[0],
-            workspace_limit=limits[1],
-            null_space_limit=limits[2],
-            recorded_count=controller.record_count,
-            target_reached=reached,
-            in_collision=collision,
-            input_stale=stale,
-            rejected_wrenches=wrench_input.rejected,
-            scenario=scenario.name if scenario else "",
-            message=message,
-        )
 
     def _fail_pending_requests(self) -> None:
         while True:

@@ -26,7 +26,8 @@ from ltsc_control.core.collision import ArmCollisionModel
 from ltsc_control.core.controller import ControllerParams, LearnedTaskSpaceController, Mode
 from ltsc_control.core.kinematics import RobotKinematics
 from ltsc_control.core.params import param, validate_fields
-from ltsc_control.core.records import PoseRecord, RecordLibrary
+from ltsc_control.core.record_library import RecordLibrary
+from ltsc_control.core.records import PoseRecord
 from ltsc_control.core.scenario import Scenario
 from ltsc_control.core.task import GoalCheck, TaskEvent, TaskTracker, TaskTrackerParams
 

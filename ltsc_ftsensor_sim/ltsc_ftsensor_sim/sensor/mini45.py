@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from ltsc_control.core.cycle_kernel import compiled
+from ltsc_control.core.compiled import compiled
 from ltsc_control.core.errors import NonFiniteInputError, ParameterError
 from ltsc_control.core.params import param, validate_fields
 from scipy.optimize import brentq
